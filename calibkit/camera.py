@@ -1,0 +1,820 @@
+"""Camera model: intrinsics, lens distortion, projection and its inverse, camera files.
+
+Image coordinates are pixels with the centre of the top-left pixel at (0, 0)
+(OpenCV convention). The camera frame is the optical frame: x right, y down,
+z forward; points are metres.
+
+Distortion models (OpenCV's equations and coefficient order):
+
+* ``plumb_bob`` — ``k1 k2 p1 p2 k3`` (Brown–Conrady, 5 coefficients; 4 accepted with k3 = 0).
+* ``rational`` — ``k1 k2 p1 p2 k3 k4 k5 k6`` (OpenCV ``CALIB_RATIONAL_MODEL``;
+  ROS ``rational_polynomial``).
+* ``fisheye`` — ``k1 k2 k3 k4`` (Kannala–Brandt as in ``cv2.fisheye``; ROS ``equidistant``).
+
+Projection and the inverse are implemented here in numpy (vectorised, with an
+analytic-Jacobian Newton inverse accurate to ~1e-15 in normalised coordinates);
+tests compare them with ``cv2.projectPoints`` / ``cv2.undistortPoints``.
+
+Files: ROS camera_info YAML (calibkit's native layout, plus calibkit keys),
+OpenCV FileStorage YAML/XML, JSON (same keys as the YAML) and Intel RealSense
+intrinsics dicts (``fx, fy, ppx, ppy, model, coeffs``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from calibkit.errors import InputError
+
+__all__ = [
+    "CAMERA_FORMATS",
+    "DISTORTION_MODELS",
+    "CameraModel",
+    "camera_checks",
+    "field_of_view_deg",
+    "load_camera",
+    "load_camera_document",
+    "save_camera",
+]
+
+#: calibkit name → number of coefficients.
+DISTORTION_MODELS = {"plumb_bob": 5, "rational": 8, "fisheye": 4}
+#: aliases accepted on read (ROS, OpenCV, Kalibr, RealSense spellings) → calibkit name.
+_MODEL_ALIASES = {
+    "plumb_bob": "plumb_bob",
+    "plumbbob": "plumb_bob",
+    "radtan": "plumb_bob",
+    "brown_conrady": "plumb_bob",
+    "brown conrady": "plumb_bob",
+    "pinhole": "plumb_bob",
+    "none": "plumb_bob",
+    "rational": "rational",
+    "rational_polynomial": "rational",
+    "fisheye": "fisheye",
+    "equidistant": "fisheye",
+    "kannala_brandt": "fisheye",
+    "kannala brandt4": "fisheye",
+    "kannala_brandt4": "fisheye",
+    "equi": "fisheye",
+}
+#: calibkit name → ROS ``distortion_model`` string.
+_ROS_NAMES = {"plumb_bob": "plumb_bob", "rational": "rational_polynomial", "fisheye": "equidistant"}
+
+CAMERA_FORMATS = ("ros", "opencv", "json", "realsense")
+
+_NEWTON_ITERS = 50
+_NEWTON_TOL = 1e-15
+
+
+def _model_name(name: str, source: str | None = None) -> str:
+    key = str(name).strip().lower()
+    if key not in _MODEL_ALIASES:
+        pre = f"{source}: " if source else ""
+        raise InputError(
+            f"{pre}unknown distortion model {name!r}; known: plumb_bob (k1 k2 p1 p2 k3), "
+            "rational / rational_polynomial (8), fisheye / equidistant (4)"
+        )
+    return _MODEL_ALIASES[key]
+
+
+@dataclass(frozen=True, eq=False)
+class CameraModel:
+    """A calibrated camera.
+
+    Parameters
+    ----------
+    K : array-like, shape (3, 3)
+        Camera matrix ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]`` in pixels.
+    dist : array-like, shape (n,)
+        Distortion coefficients in OpenCV order for ``model``.
+    model : {'plumb_bob', 'rational', 'fisheye'}
+        Distortion model (aliases such as ``rational_polynomial`` and
+        ``equidistant`` are accepted).
+    width, height : int
+        Image size in pixels.
+    name : str
+        Camera name (ROS ``camera_name``).
+    """
+
+    K: np.ndarray
+    dist: np.ndarray
+    model: str
+    width: int
+    height: int
+    name: str = "camera"
+
+    def __post_init__(self) -> None:
+        K = np.asarray(self.K, dtype=float)
+        if K.shape != (3, 3):
+            raise InputError(f"camera matrix must be 3x3, got shape {K.shape}")
+        if not np.all(np.isfinite(K)):
+            raise InputError("camera matrix contains NaN or infinite values")
+        if K[0, 0] <= 0 or K[1, 1] <= 0:
+            raise InputError(f"focal lengths must be positive, got fx={K[0, 0]}, fy={K[1, 1]}")
+        if abs(K[1, 0]) > 1e-12 or abs(K[2, 0]) > 1e-12 or abs(K[2, 1]) > 1e-12 or K[2, 2] != 1:
+            raise InputError(
+                f"camera matrix must have last row [0 0 1] and K[1,0] = 0, got {K.tolist()}"
+            )
+        model = _model_name(self.model)
+        d = np.asarray(self.dist, dtype=float).reshape(-1)
+        if not np.all(np.isfinite(d)):
+            raise InputError("distortion coefficients contain NaN or infinite values")
+        n = DISTORTION_MODELS[model]
+        if model == "plumb_bob" and d.size in (0, 4):
+            d = np.concatenate([d, np.zeros(5 - d.size)])
+        elif model == "plumb_bob" and d.size == 8 and np.all(d[5:] == 0):
+            d = d[:5]
+        elif model == "rational" and d.size == 5:
+            d = np.concatenate([d, np.zeros(3)])
+        if d.size != n:
+            raise InputError(f"distortion model {model} takes {n} coefficients, got {d.size}")
+        w, h = int(self.width), int(self.height)
+        if w <= 0 or h <= 0:
+            raise InputError(f"image size must be positive, got {self.width}x{self.height}")
+        object.__setattr__(self, "K", K)
+        object.__setattr__(self, "dist", d)
+        object.__setattr__(self, "model", model)
+        object.__setattr__(self, "width", w)
+        object.__setattr__(self, "height", h)
+        K.setflags(write=False)
+        d.setflags(write=False)
+
+    # ------------------------------------------------------------------ properties
+
+    @property
+    def fx(self) -> float:
+        return float(self.K[0, 0])
+
+    @property
+    def fy(self) -> float:
+        return float(self.K[1, 1])
+
+    @property
+    def cx(self) -> float:
+        return float(self.K[0, 2])
+
+    @property
+    def cy(self) -> float:
+        return float(self.K[1, 2])
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """``(width, height)`` in pixels."""
+        return (self.width, self.height)
+
+    def with_(self, **changes: Any) -> CameraModel:
+        """A copy with some fields replaced."""
+        return dataclasses.replace(self, **changes)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, CameraModel):
+            return NotImplemented
+        return (
+            self.model == other.model
+            and self.size == other.size
+            and self.name == other.name
+            and np.array_equal(self.K, other.K)
+            and np.array_equal(self.dist, other.dist)
+        )
+
+    def allclose(self, other: CameraModel, *, rtol: float = 1e-9, atol: float = 1e-12) -> bool:
+        """Same model and size, K and distortion equal within tolerances."""
+        return (
+            self.model == other.model
+            and self.size == other.size
+            and np.allclose(self.K, other.K, rtol=rtol, atol=atol)
+            and np.allclose(self.dist, other.dist, rtol=rtol, atol=atol)
+        )
+
+    # ------------------------------------------------------------------ distortion maths
+
+    def distort_normalized(self, xy: npt.ArrayLike) -> np.ndarray:
+        """Apply lens distortion to normalised coordinates ``(x, y) = (X/Z, Y/Z)``, shape (..., 2)."""
+        xy = np.asarray(xy, dtype=float)
+        x, y = xy[..., 0], xy[..., 1]
+        if self.model == "fisheye":
+            k1, k2, k3, k4 = self.dist
+            r = np.hypot(x, y)
+            th = np.arctan(r)
+            th2 = th * th
+            thd = th * (1 + th2 * (k1 + th2 * (k2 + th2 * (k3 + th2 * k4))))
+            small = r < 1e-12
+            scale = np.where(small, 1.0, thd / np.where(small, 1.0, r))
+            return xy * scale[..., None]
+        k1, k2, p1, p2, k3 = self.dist[:5]
+        k4, k5, k6 = self.dist[5:8] if self.model == "rational" else (0.0, 0.0, 0.0)
+        r2 = x * x + y * y
+        radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        return np.stack([xd, yd], axis=-1)
+
+    def _distort_with_jacobian(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Distorted ``(xd, yd)`` and the 2x2 Jacobian entries, for the brown/rational models."""
+        k1, k2, p1, p2, k3 = self.dist[:5]
+        k4, k5, k6 = self.dist[5:8] if self.model == "rational" else (0.0, 0.0, 0.0)
+        r2 = x * x + y * y
+        num = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        den = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
+        dnum = k1 + r2 * (2 * k2 + 3 * k3 * r2)
+        dden = k4 + r2 * (2 * k5 + 3 * k6 * r2)
+        rad = num / den
+        drad = (dnum * den - num * dden) / (den * den)  # d rad / d r2
+        xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        j11 = rad + 2 * x * x * drad + 2 * p1 * y + 6 * p2 * x
+        j12 = 2 * x * y * drad + 2 * p1 * x + 2 * p2 * y
+        j21 = j12
+        j22 = rad + 2 * y * y * drad + 6 * p1 * y + 2 * p2 * x
+        return xd, yd, j11, j12, j21, j22
+
+    @functools.cached_property
+    def valid_radius_normalized(self) -> float:
+        """Largest normalised radius ``r = |(X/Z, Y/Z)|`` over which radial distortion
+        stays monotonic (the inverse is unique inside it). ``inf`` when it never folds
+        within 10 (84° off axis) for the Brown models; for fisheye, in terms of
+        ``tan(θ)`` up to θ = 89.9°."""
+        if self.model == "fisheye":
+            th = np.linspace(0.0, np.deg2rad(89.9), 20001)
+            k1, k2, k3, k4 = self.dist
+            th2 = th * th
+            d = 1 + th2 * (3 * k1 + th2 * (5 * k2 + th2 * (7 * k3 + th2 * 9 * k4)))
+            bad = np.nonzero(d <= 0)[0]
+            out = float(np.tan(th[bad[0] - 1])) if bad.size else float(np.tan(th[-1]))
+        else:
+            r = np.linspace(0.0, 10.0, 200001)
+            _xd, _, j11, _, _, _ = self._distort_with_jacobian(r, np.zeros_like(r))
+            # Radial derivative along the x axis (tangential terms are small).
+            bad = np.nonzero(j11 <= 0)[0]
+            out = float(r[bad[0] - 1]) if bad.size else float("inf")
+        return out
+
+    def undistort_normalized(self, xy_d: npt.ArrayLike) -> np.ndarray:
+        """Invert lens distortion: distorted normalised coordinates (..., 2) → ideal ones.
+
+        Newton's method with the analytic Jacobian, started at the distorted
+        point; converges to ~1e-15. Points for which it does not converge, or
+        whose solution lies outside :meth:`valid_radius_normalized`, are NaN.
+        """
+        xyd = np.asarray(xy_d, dtype=float)
+        shape = xyd.shape
+        xyd = xyd.reshape(-1, 2)
+        if self.model == "fisheye":
+            return self._undistort_fisheye(xyd).reshape(shape)
+        xd_t, yd_t = xyd[:, 0], xyd[:, 1]
+        x, y = xd_t.copy(), yd_t.copy()
+        converged = np.zeros(x.shape, dtype=bool)
+        for _ in range(_NEWTON_ITERS):
+            xd, yd, j11, j12, j21, j22 = self._distort_with_jacobian(x, y)
+            ex, ey = xd - xd_t, yd - yd_t
+            det = j11 * j22 - j12 * j21
+            safe = np.abs(det) > 1e-300
+            det = np.where(safe, det, 1.0)
+            dx = (j22 * ex - j12 * ey) / det
+            dy = (-j21 * ex + j11 * ey) / det
+            x = x - np.where(safe, dx, 0.0)
+            y = y - np.where(safe, dy, 0.0)
+            converged = np.hypot(ex, ey) < _NEWTON_TOL * (1 + np.hypot(xd_t, yd_t))
+            if np.all(converged | ~np.isfinite(x)):
+                break
+        xd, yd, *_ = self._distort_with_jacobian(x, y)
+        resid = np.hypot(xd - xd_t, yd - yd_t)
+        ok = np.isfinite(resid) & (resid < 1e-10) & (np.hypot(x, y) <= self.valid_radius_normalized)
+        out = np.stack([x, y], axis=-1)
+        out[~ok] = np.nan
+        return out.reshape(shape)
+
+    def _undistort_fisheye(self, xyd: np.ndarray) -> np.ndarray:
+        k1, k2, k3, k4 = self.dist
+        thd = np.hypot(xyd[:, 0], xyd[:, 1])
+        th = thd.copy()
+        for _ in range(_NEWTON_ITERS):
+            th2 = th * th
+            f = th * (1 + th2 * (k1 + th2 * (k2 + th2 * (k3 + th2 * k4)))) - thd
+            df = 1 + th2 * (3 * k1 + th2 * (5 * k2 + th2 * (7 * k3 + th2 * 9 * k4)))
+            df = np.where(np.abs(df) > 1e-300, df, 1e-300)
+            th = th - f / df
+            if np.all(np.abs(f) < _NEWTON_TOL * (1 + thd)):
+                break
+        th2 = th * th
+        resid = np.abs(th * (1 + th2 * (k1 + th2 * (k2 + th2 * (k3 + th2 * k4)))) - thd)
+        r = np.tan(th)
+        small = thd < 1e-12
+        scale = np.where(small, 1.0, r / np.where(small, 1.0, thd))
+        out = xyd * scale[:, None]
+        ok = (
+            np.isfinite(resid)
+            & (resid < 1e-10)
+            & (th >= 0)
+            & (th < np.pi / 2)
+            & (r <= self.valid_radius_normalized)
+        )
+        out[~ok] = np.nan
+        return out
+
+    # ------------------------------------------------------------------ projection
+
+    def _pixels_from_normalized(self, xy: np.ndarray) -> np.ndarray:
+        K = self.K
+        u = K[0, 0] * xy[..., 0] + K[0, 1] * xy[..., 1] + K[0, 2]
+        v = K[1, 1] * xy[..., 1] + K[1, 2]
+        return np.stack([u, v], axis=-1)
+
+    def _normalized_from_pixels(self, uv: np.ndarray) -> np.ndarray:
+        K = self.K
+        y = (uv[..., 1] - K[1, 2]) / K[1, 1]
+        x = (uv[..., 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
+        return np.stack([x, y], axis=-1)
+
+    def project(self, points_cam: npt.ArrayLike) -> np.ndarray:
+        """Project 3D points in the camera frame to pixels.
+
+        Parameters
+        ----------
+        points_cam : array-like, shape (..., 3)
+            Points in the camera optical frame, metres.
+
+        Returns
+        -------
+        np.ndarray, shape (..., 2)
+            Pixel coordinates; NaN for points with ``z <= 0`` (behind the camera).
+        """
+        p = np.asarray(points_cam, dtype=float)
+        if p.shape[-1:] != (3,):
+            raise InputError(f"expected points with shape (..., 3), got {p.shape}")
+        z = p[..., 2]
+        front = z > 0
+        zs = np.where(front, z, 1.0)
+        xy = p[..., :2] / zs[..., None]
+        uv = self._pixels_from_normalized(self.distort_normalized(xy))
+        uv[~front] = np.nan
+        return uv
+
+    def unproject(self, pixels: npt.ArrayLike, depth: npt.ArrayLike) -> np.ndarray:
+        """Lift pixels with depth to 3D points in the camera frame (distortion-aware).
+
+        Parameters
+        ----------
+        pixels : array-like, shape (..., 2)
+            Distorted pixel coordinates as seen in the image.
+        depth : array-like, shape (...) or scalar
+            Depth along the optical axis (the ``z`` coordinate), metres, as
+            aligned depth images store it. Zero or NaN depth gives NaN points.
+
+        Returns
+        -------
+        np.ndarray, shape (..., 3)
+            Points in metres; NaN where depth is missing or the pixel lies outside
+            the valid field of the distortion model.
+        """
+        uv = np.asarray(pixels, dtype=float)
+        if uv.shape[-1:] != (2,):
+            raise InputError(f"expected pixels with shape (..., 2), got {uv.shape}")
+        d = np.asarray(depth, dtype=float)
+        d = np.where(d > 0, d, np.nan)
+        xy = self.undistort_normalized(self._normalized_from_pixels(uv))
+        d = np.broadcast_to(d, xy.shape[:-1])
+        return np.concatenate([xy * d[..., None], d[..., None]], axis=-1)
+
+    def rays(self, pixels: npt.ArrayLike) -> np.ndarray:
+        """Unit viewing rays (..., 3) in the camera frame for distorted pixels (..., 2)."""
+        xy = self.undistort_normalized(self._normalized_from_pixels(np.asarray(pixels, float)))
+        v = np.concatenate([xy, np.ones((*xy.shape[:-1], 1))], axis=-1)
+        return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+    def undistort_points(
+        self, pixels: npt.ArrayLike, *, K_new: npt.ArrayLike | None = None
+    ) -> np.ndarray:
+        """Distorted pixels (..., 2) → pixels of an ideal pinhole camera with matrix
+        ``K_new`` (default: this camera's K). Same meaning as ``cv2.undistortPoints``
+        with ``P=K_new``."""
+        xy = self.undistort_normalized(self._normalized_from_pixels(np.asarray(pixels, float)))
+        Kn = self.K if K_new is None else np.asarray(K_new, dtype=float)
+        u = Kn[0, 0] * xy[..., 0] + Kn[0, 1] * xy[..., 1] + Kn[0, 2]
+        v = Kn[1, 1] * xy[..., 1] + Kn[1, 2]
+        return np.stack([u, v], axis=-1)
+
+    def undistort_image(
+        self, image: np.ndarray, *, K_new: npt.ArrayLike | None = None, interpolation: int = 1
+    ) -> np.ndarray:
+        """Resample an image into the ideal pinhole camera ``K_new`` (default K), same size.
+
+        ``interpolation`` is an OpenCV flag (1 = ``cv2.INTER_LINEAR``).
+        """
+        import cv2
+
+        img = np.asarray(image)
+        if img.shape[:2] != (self.height, self.width):
+            raise InputError(
+                f"image is {img.shape[1]}x{img.shape[0]}, camera is {self.width}x{self.height}"
+            )
+        Kn = self.K if K_new is None else np.asarray(K_new, dtype=float)
+        if self.model == "fisheye":
+            m1, m2 = cv2.fisheye.initUndistortRectifyMap(
+                self.K, self.dist, np.eye(3), Kn, self.size, cv2.CV_32FC1
+            )
+        else:
+            m1, m2 = cv2.initUndistortRectifyMap(
+                self.K, self.dist, np.eye(3), Kn, self.size, cv2.CV_32FC1
+            )
+        return cv2.remap(img, m1, m2, interpolation)
+
+    # ------------------------------------------------------------------ dict forms
+
+    def to_dict(self) -> dict[str, Any]:
+        """ROS camera_info layout with ``kind: camera`` (calibkit's file layout)."""
+        from calibkit import __version__
+
+        P = np.hstack([self.K, np.zeros((3, 1))])
+        return {
+            "kind": "camera",
+            "calibkit_version": __version__,
+            "image_width": self.width,
+            "image_height": self.height,
+            "camera_name": self.name,
+            "camera_matrix": {"rows": 3, "cols": 3, "data": self.K.reshape(-1).tolist()},
+            "distortion_model": _ROS_NAMES[self.model],
+            "distortion_coefficients": {
+                "rows": 1,
+                "cols": int(self.dist.size),
+                "data": self.dist.tolist(),
+            },
+            "rectification_matrix": {"rows": 3, "cols": 3, "data": np.eye(3).reshape(-1).tolist()},
+            "projection_matrix": {"rows": 3, "cols": 4, "data": P.reshape(-1).tolist()},
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], *, source: str | None = None) -> CameraModel:
+        """Read the ROS / calibkit / OpenCV-style mapping (key spellings of each accepted)."""
+        src = source or "camera"
+        if not isinstance(d, Mapping):
+            raise InputError(
+                f"{src}: expected a mapping of camera parameters, got {type(d).__name__}"
+            )
+        if "fx" in d and "ppx" in d:
+            return cls.from_realsense(d, source=src)
+        K = _matrix_field(
+            d, ("camera_matrix", "cameraMatrix", "K", "intrinsic_matrix"), (3, 3), src
+        )
+        dist_raw = _find(
+            d, ("distortion_coefficients", "dist_coeffs", "distCoeffs", "D", "distortion")
+        )
+        if dist_raw is None:
+            dist = np.zeros(5)
+        else:
+            dist = _matrix_values(dist_raw, src, "distortion_coefficients").reshape(-1)
+        model_raw = d.get("distortion_model")
+        if model_raw is None:
+            model = "rational" if dist.size in (8, 12, 14) else "plumb_bob"
+            if dist.size in (12, 14):
+                if np.any(dist[8:] != 0):
+                    raise InputError(
+                        f"{src}: {dist.size} distortion coefficients (thin-prism / tilted "
+                        "models) are not supported; calibkit reads up to 8 (rational)"
+                    )
+                dist = dist[:8]
+        else:
+            model = _model_name(str(model_raw), src)
+        width = _find(d, ("image_width", "width", "imageWidth"))
+        height = _find(d, ("image_height", "height", "imageHeight"))
+        if width is None or height is None:
+            size = _find(d, ("image_size", "imageSize", "resolution"))
+            if size is not None:
+                vals = _matrix_values(size, src, "image_size").reshape(-1)
+                width, height = int(vals[0]), int(vals[1])
+        if width is None or height is None:
+            raise InputError(f"{src}: missing image size (image_width / image_height)")
+        name = str(d.get("camera_name", d.get("name", "camera")))
+        try:
+            return cls(K=K, dist=dist, model=model, width=int(width), height=int(height), name=name)
+        except InputError as exc:
+            raise InputError(f"{src}: {exc}") from None
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{src}: {exc}") from None
+
+    def to_realsense(self) -> dict[str, Any]:
+        """Intel RealSense SDK intrinsics dict: ``width height fx fy ppx ppy model coeffs``.
+
+        Raises
+        ------
+        InputError
+            For the rational model (RealSense has no 8-coefficient model) or skew.
+        """
+        if self.model == "rational":
+            raise InputError(
+                "RealSense intrinsics have no 8-coefficient rational model; refit with plumb_bob"
+            )
+        if abs(self.K[0, 1]) > 0:
+            raise InputError("RealSense intrinsics cannot represent a skewed camera matrix")
+        model = "Kannala Brandt4" if self.model == "fisheye" else "Brown Conrady"
+        coeffs = [*list(self.dist), 0.0] if self.model == "fisheye" else list(self.dist)
+        return {
+            "width": self.width,
+            "height": self.height,
+            "fx": self.fx,
+            "fy": self.fy,
+            "ppx": self.cx,
+            "ppy": self.cy,
+            "model": model,
+            "coeffs": [float(c) for c in coeffs],
+        }
+
+    @classmethod
+    def from_realsense(cls, d: Mapping[str, Any], *, source: str | None = None) -> CameraModel:
+        """Read a RealSense intrinsics dict (``rs2_intrinsics`` fields)."""
+        src = source or "realsense intrinsics"
+        missing = [k for k in ("width", "height", "fx", "fy", "ppx", "ppy") if k not in d]
+        if missing:
+            raise InputError(f"{src}: missing RealSense field(s) {', '.join(missing)}")
+        model_raw = str(d.get("model", "Brown Conrady")).strip().lower().replace("_", " ")
+        coeffs = np.asarray(d.get("coeffs", [0.0] * 5), dtype=float).reshape(-1)
+        if model_raw in ("brown conrady", "none", "distortion none"):
+            model, dist = "plumb_bob", coeffs[:5]
+        elif model_raw in ("kannala brandt4", "kannala brandt 4", "ftheta"):
+            if model_raw == "ftheta":
+                raise InputError(f"{src}: RealSense F-theta model is not supported")
+            model, dist = "fisheye", coeffs[:4]
+        elif model_raw in ("inverse brown conrady", "modified brown conrady"):
+            if np.any(coeffs != 0):
+                raise InputError(
+                    f"{src}: RealSense model {d.get('model')!r} maps undistorted→distorted "
+                    "differently from OpenCV and has non-zero coefficients; it cannot be "
+                    "represented exactly as plumb_bob"
+                )
+            model, dist = "plumb_bob", np.zeros(5)
+        else:
+            raise InputError(f"{src}: unknown RealSense distortion model {d.get('model')!r}")
+        K = np.array([[d["fx"], 0.0, d["ppx"]], [0.0, d["fy"], d["ppy"]], [0.0, 0.0, 1.0]], float)
+        try:
+            return cls(K=K, dist=dist, model=model, width=int(d["width"]), height=int(d["height"]))
+        except (InputError, TypeError, ValueError) as exc:
+            raise InputError(f"{src}: {exc}") from None
+
+
+# --------------------------------------------------------------------------- dict helpers
+
+
+def _find(d: Mapping[str, Any], keys: tuple[str, ...]) -> Any:
+    for k in keys:
+        if k in d:
+            return d[k]
+    return None
+
+
+def _matrix_values(v: Any, src: str, what: str) -> np.ndarray:
+    if isinstance(v, Mapping):
+        if "data" not in v:
+            raise InputError(f"{src}: {what} has no 'data' list")
+        data = v["data"]
+    else:
+        data = v
+    try:
+        a = np.asarray(data, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{src}: {what} is not a list of numbers") from None
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{src}: {what} contains NaN or infinite values")
+    if isinstance(v, Mapping) and "rows" in v and "cols" in v:
+        rows, cols = int(v["rows"]), int(v["cols"])
+        if a.size != rows * cols:
+            raise InputError(f"{src}: {what} says {rows}x{cols} but has {a.size} values")
+        a = a.reshape(rows, cols)
+    return a
+
+
+def _matrix_field(
+    d: Mapping[str, Any], keys: tuple[str, ...], shape: tuple[int, int], src: str
+) -> np.ndarray:
+    v = _find(d, keys)
+    if v is None:
+        raise InputError(f"{src}: missing camera matrix (looked for {', '.join(keys)})")
+    a = _matrix_values(v, src, keys[0])
+    if a.size != shape[0] * shape[1]:
+        raise InputError(f"{src}: {keys[0]} must have {shape[0] * shape[1]} values, got {a.size}")
+    return a.reshape(shape)
+
+
+# --------------------------------------------------------------------------- files
+
+
+def _format_from_path(path: Path, fmt: str | None) -> str:
+    if fmt is not None:
+        if fmt not in CAMERA_FORMATS:
+            raise InputError(
+                f"unknown camera format {fmt!r}; use one of {', '.join(CAMERA_FORMATS)}"
+            )
+        return fmt
+    ext = path.suffix.lower()
+    if ext == ".json":
+        return "json"
+    if ext == ".xml":
+        return "opencv"
+    if ext in (".yaml", ".yml"):
+        return "ros"
+    raise InputError(
+        f"{path}: cannot tell the camera format from the extension {ext or '(none)'}; "
+        f"use .yaml (ROS), .xml (OpenCV), .json, or give the format ({', '.join(CAMERA_FORMATS)})"
+    )
+
+
+def _read_opencv_filestorage(path: Path) -> dict[str, Any]:
+    import cv2
+
+    try:
+        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    except cv2.error as exc:
+        msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else "unreadable"
+        raise InputError(f"{path}: not a readable OpenCV FileStorage file: {msg}") from None
+    if not fs.isOpened():
+        raise InputError(f"{path}: not a readable OpenCV FileStorage file")
+    out: dict[str, Any] = {}
+    try:
+        root = fs.root()
+        for key in root.keys():
+            node = fs.getNode(key)
+            if node.isMap() and not node.empty():
+                mat = node.mat()
+                if mat is not None:
+                    out[key] = mat
+                continue
+            if node.isInt():
+                out[key] = int(node.real())
+            elif node.isReal():
+                out[key] = float(node.real())
+            elif node.isString():
+                out[key] = node.string()
+            elif node.isSeq():
+                out[key] = [node.at(i).real() for i in range(node.size())]
+    finally:
+        fs.release()
+    return out
+
+
+def load_camera_document(
+    path: str | os.PathLike[str], *, fmt: str | None = None
+) -> tuple[CameraModel, dict[str, Any]]:
+    """Read a camera file and return the model and the whole document (extra keys such
+    as ``rms_px`` or ``std`` included).
+
+    Formats: ROS camera_info / calibkit YAML, OpenCV FileStorage YAML or XML,
+    JSON (calibkit keys or a RealSense intrinsics dict). YAML is parsed with
+    PyYAML (OpenCV's ``%YAML:1.0`` and ``!!opencv-matrix`` are understood); XML
+    through ``cv2.FileStorage``.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{p}: file not found")
+    if p.is_dir():
+        raise InputError(f"{p}: is a folder, expected a camera file")
+    kind = _format_from_path(p, fmt)
+    doc: Any
+    if kind == "opencv" and p.suffix.lower() == ".xml":
+        doc = _read_opencv_filestorage(p)
+    elif kind == "json" or kind == "realsense":
+        try:
+            doc = json.loads(p.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise InputError(
+                f"{p}: malformed JSON: line {exc.lineno}, column {exc.colno}: {exc.msg}"
+            ) from None
+        except UnicodeDecodeError:
+            raise InputError(f"{p}: not a text file") from None
+    else:
+        from calibkit.io import read_yaml
+
+        doc = read_yaml(p)
+    if isinstance(doc, Mapping) and "kind" in doc and doc["kind"] != "camera":
+        raise InputError(f"{p}: is a calibkit '{doc['kind']}' file, not a camera file")
+    if (
+        isinstance(doc, Mapping)
+        and "camera" in doc
+        and isinstance(doc["camera"], Mapping)
+        and "camera_matrix" not in doc
+    ):
+        inner = doc["camera"]
+    else:
+        inner = doc
+    model = CameraModel.from_dict(inner, source=str(p))
+    return model, dict(doc) if isinstance(doc, Mapping) else {}
+
+
+def load_camera(path: str | os.PathLike[str], *, fmt: str | None = None) -> CameraModel:
+    """Read a camera file; see :func:`load_camera_document`."""
+    return load_camera_document(path, fmt=fmt)[0]
+
+
+def save_camera(
+    path: str | os.PathLike[str],
+    camera: CameraModel,
+    *,
+    fmt: str | None = None,
+    extra: Mapping[str, Any] | None = None,
+) -> None:
+    """Write a camera file atomically.
+
+    Parameters
+    ----------
+    fmt : {'ros', 'opencv', 'json', 'realsense'}, optional
+        Default from the extension (.yaml → ROS/calibkit, .xml → OpenCV, .json → JSON).
+        ``opencv`` with a .yaml/.yml name writes OpenCV FileStorage YAML.
+    extra : mapping, optional
+        Additional calibkit keys (``rms_px``, ``std``, provenance …), written after
+        the camera keys (ROS and JSON formats; OpenCV gets scalars and arrays only).
+    """
+    from calibkit.io import atomic_path, atomic_write, dump_yaml, to_builtin
+
+    p = Path(path)
+    kind = _format_from_path(p, fmt)
+    extra = dict(extra or {})
+    if kind == "ros":
+        doc = camera.to_dict()
+        doc.update(extra)
+        with atomic_write(p) as fh:
+            fh.write(dump_yaml(doc))
+    elif kind == "json":
+        doc = camera.to_dict()
+        doc.update(extra)
+        with atomic_write(p) as fh:
+            json.dump(to_builtin(doc), fh, indent=2)
+            fh.write("\n")
+    elif kind == "realsense":
+        with atomic_write(p) as fh:
+            json.dump(camera.to_realsense(), fh, indent=2)
+            fh.write("\n")
+    else:
+        import cv2
+
+        if p.suffix.lower() not in (".yaml", ".yml", ".xml"):
+            raise InputError(f"{p}: OpenCV FileStorage files end in .yaml, .yml or .xml")
+        with atomic_path(p) as tmp:
+            fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE)
+            try:
+                fs.write("image_width", camera.width)
+                fs.write("image_height", camera.height)
+                fs.write("camera_name", camera.name)
+                fs.write("camera_matrix", camera.K)
+                fs.write("distortion_model", _ROS_NAMES[camera.model])
+                fs.write("distortion_coefficients", camera.dist.reshape(1, -1))
+                for k, v in extra.items():
+                    v = to_builtin(v)
+                    if isinstance(v, (int, float, str)):
+                        fs.write(k, v)
+                    elif isinstance(v, list) and all(isinstance(x, (int, float)) for x in v):
+                        fs.write(k, np.asarray(v, dtype=float).reshape(-1, 1))
+            finally:
+                fs.release()
+
+
+def camera_checks(camera: CameraModel) -> list[str]:
+    """Plausibility checks on a camera model; returns human-readable warnings (empty if fine).
+
+    Looks for: principal point far from the image centre, unusual aspect ratio,
+    skew, and a distortion model that folds over inside the image (then the
+    inverse is not unique near the corners — typical of an over-fitted k3).
+    """
+    out: list[str] = []
+    w, h = camera.width, camera.height
+    dx = abs(camera.cx - (w - 1) / 2) / w
+    dy = abs(camera.cy - (h - 1) / 2) / h
+    if dx > 0.1 or dy > 0.1:
+        out.append(
+            f"principal point ({camera.cx:.1f}, {camera.cy:.1f}) px is {100 * max(dx, dy):.0f} % of "
+            f"the image size away from the centre ({(w - 1) / 2:.1f}, {(h - 1) / 2:.1f})"
+        )
+    ratio = camera.fy / camera.fx
+    if abs(ratio - 1) > 0.05:
+        out.append(f"fy/fx = {ratio:.3f}: pixels far from square; check the image size and K")
+    if abs(camera.K[0, 1]) > 1e-9:
+        out.append(f"skew K[0,1] = {camera.K[0, 1]:.3g} (modern sensors have none)")
+    corners = np.array([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1]], dtype=float)
+    xy = camera._normalized_from_pixels(corners)
+    und = camera.undistort_normalized(xy)
+    if np.any(~np.isfinite(und)):
+        out.append(
+            "the distortion model folds over inside the image (no unique inverse at the corners; "
+            f"monotonic only up to normalised radius {camera.valid_radius_normalized:.3f}): "
+            "the distortion coefficients are probably over-fitted or mistyped"
+        )
+    return out
+
+
+def field_of_view_deg(camera: CameraModel) -> tuple[float, float]:
+    """Horizontal and vertical field of view in degrees, through the principal point."""
+    w, h = camera.width, camera.height
+    edges = np.array(
+        [[0.0, camera.cy], [w - 1.0, camera.cy], [camera.cx, 0.0], [camera.cx, h - 1.0]]
+    )
+    r = camera.rays(edges)
+    hfov = np.degrees(np.arccos(np.clip(r[0] @ r[1], -1, 1)))
+    vfov = np.degrees(np.arccos(np.clip(r[2] @ r[3], -1, 1)))
+    return float(hfov), float(vfov)

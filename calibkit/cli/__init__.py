@@ -1,0 +1,1 @@
+"""Command-line interface (``calibkit``). See :mod:`calibkit.cli.main`."""

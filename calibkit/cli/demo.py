@@ -1,0 +1,60 @@
+"""``calibkit demo``: the end-to-end run on embedded synthetic data.
+
+Runs every stage that exists in this version and names those still missing.
+"""
+
+from __future__ import annotations
+
+import click
+
+#: The stages of the flow in ../shared/ARCHITECTURE.md, in order; ``None`` marks
+#: one that this version does not implement yet (with the issue that adds it).
+STAGES: list[tuple[str, str | None]] = [
+    ("camera model (project / unproject round trip)", "calibkit.demo:stage_camera"),
+    ("intrinsics (Zhang calibration from rendered boards)", None),
+    ("kinematics (forward kinematics from a DH table)", None),
+    ("hand-eye calibration", None),
+    ("localisation of occluded objects", None),
+    ("error report", None),
+]
+
+
+@click.command(
+    epilog="""\b
+Examples:
+  calibkit demo                 # run every stage, print the summary
+  calibkit demo -o /tmp/demo    # choose where outputs go
+"""
+)
+@click.option(
+    "-o",
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False),
+    default="reports/demo",
+    show_default=True,
+    help="Output folder.",
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the synthetic data.")
+@click.pass_obj
+def demo(obj, out_dir: str, seed: int) -> None:
+    """Run the calibkit pipeline end to end on synthetic data with known truth
+    and print how close each stage gets to it."""
+    import importlib
+    from pathlib import Path
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    missing = []
+    click.echo("calibkit demo (synthetic data, known ground truth)")
+    for name, target in STAGES:
+        if target is None:
+            missing.append(name)
+            continue
+        module, fn = target.split(":")
+        obj.info(f"running: {name}")
+        result = getattr(importlib.import_module(module), fn)(out_dir=out, seed=seed)
+        click.echo(f"  [done] {name}: {result}")
+    for name in missing:
+        click.echo(f"  [missing] {name}: not implemented in this version")
+    click.echo(f"outputs in {out}")

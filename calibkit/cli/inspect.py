@@ -1,0 +1,150 @@
+"""``calibkit inspect``: pretty-print any calibkit file with units, and check it."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import click
+import numpy as np
+
+from calibkit.errors import InputError
+
+
+def _fmt_matrix(M: np.ndarray, fmt: str = "{:12.6f}") -> list[str]:
+    return ["  [" + " ".join(fmt.format(v) for v in row) + " ]" for row in np.atleast_2d(M)]
+
+
+def describe_camera(path: Path) -> tuple[list[str], list[str]]:
+    from calibkit.camera import camera_checks, field_of_view_deg, load_camera_document
+
+    cam, doc = load_camera_document(path)
+    names = {
+        "plumb_bob": ["k1", "k2", "p1", "p2", "k3"],
+        "rational": ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"],
+        "fisheye": ["k1", "k2", "k3", "k4"],
+    }[cam.model]
+    hfov, vfov = field_of_view_deg(cam)
+    lines = [
+        f"camera file: {path}",
+        f"  name:              {cam.name}",
+        f"  image size:        {cam.width} x {cam.height} px",
+        f"  fx, fy:            {cam.fx:.4f}, {cam.fy:.4f} px",
+        f"  cx, cy:            {cam.cx:.4f}, {cam.cy:.4f} px",
+        f"  skew:              {cam.K[0, 1]:.4g} px",
+        f"  distortion model:  {cam.model}",
+        "  distortion:        "
+        + ", ".join(f"{n}={v:.6g}" for n, v in zip(names, cam.dist, strict=True)),
+        f"  field of view:     {hfov:.2f} x {vfov:.2f} deg (horizontal x vertical)",
+    ]
+    if "rms_px" in doc:
+        lines.append(f"  reprojection RMS:  {float(doc['rms_px']):.4f} px")
+    std = doc.get("std")
+    if isinstance(std, Mapping):
+        parts = [f"{k}={float(v):.4g}" for k, v in std.items() if isinstance(v, (int, float))]
+        if parts:
+            lines.append("  1-sigma:           " + ", ".join(parts))
+    if "calibkit_version" in doc:
+        lines.append(f"  written by:        calibkit {doc['calibkit_version']}")
+    return lines, camera_checks(cam)
+
+
+def describe_poses(path: Path) -> tuple[list[str], list[str]]:
+    from calibkit.geometry import rotation_angle
+    from calibkit.io import read_poses_csv
+
+    table = read_poses_csv(path)
+    T = table.T
+    t_mm = 1000.0 * T[:, :3, 3]
+    ang = np.degrees(rotation_angle(T[:, :3, :3]))
+    lines = [
+        f"pose table: {path}",
+        f"  poses:             {len(table)}"
+        + (" (with ids)" if table.ids else " (no id column: rows join by order)"),
+        "  translation range: "
+        + ", ".join(
+            f"{a} {lo:.1f}..{hi:.1f} mm"
+            for a, lo, hi in zip("xyz", t_mm.min(0), t_mm.max(0), strict=True)
+        ),
+        f"  rotation angle:    {ang.min():.2f}..{ang.max():.2f} deg",
+        "  first pose (translation mm, rotation matrix):",
+    ]
+    lines += _fmt_matrix(np.hstack([T[0, :3, :3], t_mm[0][:, None]]), "{:12.6f}")
+    warns = []
+    if len(table) > 1 and np.allclose(T, T[0], atol=1e-12):
+        warns.append("all poses are identical")
+    return lines, warns
+
+
+#: kind → describer. Later workflows add their kinds (robot, target, handeye, …).
+DESCRIBERS: dict[str, Callable[[Path], tuple[list[str], list[str]]]] = {
+    "camera": describe_camera,
+    "poses": describe_poses,
+}
+
+
+def _kind_of(path: Path) -> str:
+    ext = path.suffix.lower()
+    if ext == ".csv":
+        return "poses"
+    if ext == ".xml":
+        return "camera"
+    if ext == ".json":
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise InputError(f"{path}: malformed JSON: {exc}") from None
+    elif ext in (".yaml", ".yml"):
+        from calibkit.io import read_yaml
+
+        doc = read_yaml(path)
+    else:
+        raise InputError(
+            f"{path}: unknown file type {ext or '(no extension)'}; expected .yaml, .yml, .json, .xml or .csv"
+        )
+    if not isinstance(doc, Mapping):
+        raise InputError(f"{path}: expected a mapping at the top level, got {type(doc).__name__}")
+    kind = doc.get("kind")
+    if kind is None:
+        if "camera_matrix" in doc or "fx" in doc or "cameraMatrix" in doc or "K" in doc:
+            return "camera"
+        raise InputError(f"{path}: no 'kind' key and not recognisable as a camera file")
+    if kind not in DESCRIBERS:
+        raise InputError(
+            f"{path}: unknown kind {kind!r}; this calibkit reads: {', '.join(sorted(DESCRIBERS))}"
+        )
+    return str(kind)
+
+
+@click.command(
+    epilog="""\b
+Examples:
+  calibkit inspect camera.yaml        # K, distortion, field of view, checks
+  calibkit inspect left_intrinsics.yml
+  calibkit inspect robot_poses.csv    # pose table: count, ranges in mm/deg
+"""
+)
+@click.argument("path", type=click.Path(path_type=Path))
+@click.option("--strict", is_flag=True, help="Exit 2 when a check raises a warning.")
+def inspect(path: Path, strict: bool) -> None:
+    """Print PATH with units and run plausibility checks on it.
+
+    Reads camera files (ROS / OpenCV / JSON / RealSense), pose tables (.csv)
+    and the calibkit result files of each workflow.
+    """
+    if not path.exists():
+        raise InputError(f"{path}: file not found")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, expected a file")
+    lines, warns = DESCRIBERS[_kind_of(path)](path)
+    for line in lines:
+        click.echo(line)
+    if warns:
+        click.echo("checks:")
+        for w in warns:
+            click.echo(f"  WARNING: {w}")
+    else:
+        click.echo("checks: ok")
+    if strict and warns:
+        raise InputError(f"{path}: {len(warns)} check(s) failed (--strict)")

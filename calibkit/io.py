@@ -1,0 +1,505 @@
+"""File helpers: atomic writes, YAML, CSV and the calibkit pose table.
+
+Pose CSV (see ``../shared/CONVENTIONS.md``), one row per pose, header required,
+optional ``id`` column (joins rows of different files; otherwise row order does):
+
+* quaternion form: ``x_m,y_m,z_m,qx,qy,qz,qw`` (quaternion ``[x, y, z, w]``).
+  ``x_mm,y_mm,z_mm`` is read as millimetres. Unlabelled ``x,y,z`` need an explicit unit.
+* matrix form: ``m00 … m33``, the 4x4 row-major; translation in metres unless an
+  explicit unit is given.
+* Euler form: ``x_m,y_m,z_m,euler_ZYX_1_deg,euler_ZYX_2_deg,euler_ZYX_3_deg`` —
+  the sequence (scipy meaning: upper case intrinsic, lower case extrinsic) and
+  the angle unit are part of the column names, so the file describes itself.
+
+Every rotation read is validated (:func:`calibkit.geometry.check_rotation`,
+:func:`~calibkit.geometry.check_quaternion_xyzw`); every NaN or non-numeric cell
+is an :class:`~calibkit.errors.InputError` naming the file, line and column.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import datetime as _dt
+import hashlib
+import io as _io
+import os
+import re
+import sys
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from calibkit.errors import InputError
+
+__all__ = [
+    "PoseTable",
+    "atomic_path",
+    "atomic_write",
+    "file_sha256",
+    "provenance",
+    "read_csv_table",
+    "read_poses_csv",
+    "read_yaml",
+    "to_builtin",
+    "write_poses_csv",
+    "write_yaml",
+]
+
+LENGTH_UNITS_M = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
+
+
+# --------------------------------------------------------------------------- atomic writes
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
+
+    The temporary file keeps the target's suffix (writers such as
+    ``cv2.FileStorage`` or matplotlib choose the format from it). If the block
+    raises, the temporary file is removed and ``path`` is untouched.
+    """
+    target = Path(path)
+    if target.parent and not target.parent.exists():
+        raise InputError(f"{target}: output folder {target.parent} does not exist")
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{target.name}.", suffix=f".tmp{target.suffix}", dir=target.parent or "."
+    )
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp_path.unlink()
+        raise
+
+
+@contextlib.contextmanager
+def atomic_write(
+    path: str | os.PathLike[str], mode: str = "w", *, newline: str | None = None
+) -> Iterator[IO[Any]]:
+    """Open a temporary file for writing; it replaces ``path`` only if the block succeeds."""
+    with atomic_path(path) as tmp:
+        kwargs: dict[str, Any] = {} if "b" in mode else {"encoding": "utf-8", "newline": newline}
+        with open(tmp, mode, **kwargs) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def file_sha256(path: str | os.PathLike[str]) -> str:
+    """Hex SHA-256 of a file's bytes (recorded in outputs as provenance)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def provenance(inputs: Sequence[str | os.PathLike[str]] = ()) -> dict[str, Any]:
+    """How an output was made: calibkit version, UTC time, command line, input hashes."""
+    from calibkit import __version__
+
+    info: dict[str, Any] = {
+        "calibkit_version": __version__,
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "command": " ".join(sys.argv) if sys.argv and sys.argv[0] else None,
+    }
+    files = {}
+    for p in inputs:
+        if Path(p).is_file():
+            files[str(p)] = file_sha256(p)
+    if files:
+        info["inputs_sha256"] = files
+    return info
+
+
+# --------------------------------------------------------------------------- YAML
+
+
+def to_builtin(obj: Any) -> Any:
+    """Recursively turn numpy scalars/arrays, tuples and Paths into YAML/JSON-safe builtins."""
+    if isinstance(obj, Mapping):
+        return {str(k): to_builtin(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return to_builtin(obj.tolist())
+    if isinstance(obj, (list, tuple)):
+        return [to_builtin(v) for v in obj]
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        return float(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def _yaml_error_line(exc: Exception) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    if mark is not None:
+        return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
+    return str(problem)
+
+
+def read_yaml(path: str | os.PathLike[str]) -> Any:
+    """Parse a YAML file (safe loader). OpenCV FileStorage headers (``%YAML:1.0``,
+    ``!!opencv-matrix``) are accepted. Errors name the file and the line."""
+
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{p}: file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a folder, expected a file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{p}: not a text file (cannot decode as UTF-8)") from None
+    return parse_yaml_text(text, source=str(p))
+
+
+class _CalibkitLoader:
+    """Namespace for the YAML loader class (built lazily so ``import calibkit.io`` stays light)."""
+
+    loader: Any = None
+
+    @classmethod
+    def get(cls) -> Any:
+        if cls.loader is None:
+            import yaml
+
+            class Loader(yaml.SafeLoader):
+                pass
+
+            def _opencv_matrix(loader: Any, node: Any) -> Any:
+                m = loader.construct_mapping(node, deep=True)
+                data = np.asarray(m.get("data", []), dtype=float)
+                rows, cols = int(m.get("rows", 0)), int(m.get("cols", 0))
+                if data.size != rows * cols:
+                    raise InputError(
+                        f"opencv-matrix with rows={rows}, cols={cols} has {data.size} values"
+                    )
+                return {"rows": rows, "cols": cols, "data": data.tolist()}
+
+            Loader.add_constructor("tag:yaml.org,2002:opencv-matrix", _opencv_matrix)
+            cls.loader = Loader
+        return cls.loader
+
+
+def parse_yaml_text(text: str, *, source: str = "<text>") -> Any:
+    """Parse YAML text; see :func:`read_yaml`."""
+    import yaml
+
+    if text.startswith("%YAML:1.0") or text.startswith("%YAML 1.0"):
+        # OpenCV FileStorage writes a YAML 1.0 directive that PyYAML rejects.
+        text = text.split("\n", 1)[1] if "\n" in text else ""
+    try:
+        return yaml.load(text, Loader=_CalibkitLoader.get())
+    except InputError as exc:
+        raise InputError(f"{source}: {exc}") from None
+    except yaml.YAMLError as exc:
+        raise InputError(f"{source}: malformed YAML: {_yaml_error_line(exc)}") from None
+
+
+def write_yaml(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:
+    """Write a mapping as block YAML, atomically; numeric lists stay on one line."""
+    with atomic_write(path) as fh:
+        fh.write(dump_yaml(data))
+
+
+def dump_yaml(data: Mapping[str, Any]) -> str:
+    """YAML text of a mapping: key order kept, flat numeric lists in flow style."""
+    import yaml
+
+    class Dumper(yaml.SafeDumper):
+        pass
+
+    def _list(dumper: Any, value: list[Any]) -> Any:
+        flow = all(isinstance(v, (int, float, str, bool)) or v is None for v in value)
+        return dumper.represent_sequence("tag:yaml.org,2002:seq", value, flow_style=flow)
+
+    def _float(dumper: Any, value: float) -> Any:
+        text = repr(float(value))
+        if text in ("nan", "inf", "-inf"):
+            text = {"nan": ".nan", "inf": ".inf", "-inf": "-.inf"}[text]
+        return dumper.represent_scalar("tag:yaml.org,2002:float", text)
+
+    Dumper.add_representer(list, _list)
+    Dumper.add_representer(float, _float)
+    return yaml.dump(
+        to_builtin(data), Dumper=Dumper, sort_keys=False, allow_unicode=True, width=100
+    )
+
+
+# --------------------------------------------------------------------------- CSV
+
+
+@dataclass(frozen=True)
+class CsvTable:
+    """A CSV file as header + rows of strings, with the file line of each row."""
+
+    source: str
+    header: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    lines: tuple[int, ...]
+
+    def column(self, name: str) -> list[str]:
+        i = self.header.index(name)
+        return [r[i] for r in self.rows]
+
+    def floats(self, names: Sequence[str]) -> np.ndarray:
+        """Columns ``names`` as a float array (n_rows, len(names)); NaN or text is an error."""
+        idx = [self.header.index(n) for n in names]
+        out = np.empty((len(self.rows), len(idx)))
+        for r, (row, line) in enumerate(zip(self.rows, self.lines, strict=True)):
+            for c, i in enumerate(idx):
+                cell = row[i].strip()
+                try:
+                    v = float(cell)
+                except ValueError:
+                    raise InputError(
+                        f"{self.source}: line {line}, column {names[c]}: {cell!r} is not a number"
+                    ) from None
+                if not np.isfinite(v):
+                    raise InputError(
+                        f"{self.source}: line {line}, column {names[c]}: value is {cell or 'empty'}"
+                    )
+                out[r, c] = v
+        return out
+
+
+def read_csv_table(path: str | os.PathLike[str]) -> CsvTable:
+    """Read a CSV with a header row. Blank lines and lines starting with ``#`` are skipped.
+
+    Raises
+    ------
+    InputError
+        Missing file, empty file, a row with the wrong number of cells.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise InputError(f"{p}: file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a folder, expected a CSV file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{p}: not a text file (cannot decode as UTF-8)") from None
+    header: tuple[str, ...] | None = None
+    rows: list[tuple[str, ...]] = []
+    lines: list[int] = []
+    for lineno, row in enumerate(csv.reader(_io.StringIO(text)), start=1):
+        if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
+            continue
+        cells = tuple(c.strip() for c in row)
+        if header is None:
+            header = cells
+            dup = sorted({h for h in header if header.count(h) > 1})
+            if dup:
+                raise InputError(f"{p}: duplicate column(s) {', '.join(dup)} in header")
+            continue
+        if len(cells) != len(header):
+            raise InputError(
+                f"{p}: line {lineno} has {len(cells)} cells, the header has {len(header)}"
+            )
+        rows.append(cells)
+        lines.append(lineno)
+    if header is None:
+        raise InputError(f"{p}: empty file (expected a header row)")
+    return CsvTable(str(p), header, tuple(rows), tuple(lines))
+
+
+# --------------------------------------------------------------------------- pose tables
+
+
+@dataclass(frozen=True)
+class PoseTable:
+    """A list of rigid transforms with optional string ids.
+
+    Attributes
+    ----------
+    T : np.ndarray, shape (n, 4, 4)
+        The transforms, translation in metres. Which frames they relate is the
+        caller's knowledge (e.g. ``T_base_ee`` for a robot log); see ``name``.
+    ids : tuple of str, optional
+        Station/frame ids from the ``id`` column, if the file had one.
+    name : str
+        Transform name, e.g. ``"T_base_ee"``; informational.
+    """
+
+    T: np.ndarray
+    ids: tuple[str, ...] | None = None
+    name: str = "T"
+    source: str = field(default="", compare=False)
+
+    def __len__(self) -> int:
+        return int(self.T.shape[0])
+
+    def by_id(self) -> dict[str, np.ndarray]:
+        if self.ids is None:
+            return {str(i): self.T[i] for i in range(len(self))}
+        return dict(zip(self.ids, self.T, strict=True))
+
+
+_MATRIX_COLS = tuple(f"m{r}{c}" for r in range(4) for c in range(4))
+_EULER_RE = re.compile(r"^euler_([A-Za-z]{3})_([123])_(deg|rad)$")
+
+
+def _translation_columns(
+    header: Sequence[str], unit: str | None, source: str
+) -> tuple[list[str], float]:
+    for suffix, scale in (("_m", 1.0), ("_mm", 1e-3), ("_cm", 1e-2)):
+        cols = [f"{a}{suffix}" for a in "xyz"]
+        if all(c in header for c in cols):
+            if unit is not None and LENGTH_UNITS_M[unit] != scale:
+                raise InputError(
+                    f"{source}: columns {cols[0]}… state their unit, which conflicts with "
+                    f"the unit '{unit}' given"
+                )
+            return cols, scale
+    if all(c in header for c in "xyz"):
+        if unit is None:
+            raise InputError(
+                f"{source}: columns x, y, z do not state their unit: name them x_m,y_m,z_m "
+                "(or x_mm,…) or pass the unit explicitly (--unit m|mm)"
+            )
+        return ["x", "y", "z"], LENGTH_UNITS_M[unit]
+    raise InputError(
+        f"{source}: missing translation columns x_m,y_m,z_m; found: {', '.join(header)}"
+    )
+
+
+def read_poses_csv(
+    path: str | os.PathLike[str], *, unit: str | None = None, name: str = "T"
+) -> PoseTable:
+    """Read a pose CSV in any of the three forms (see the module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+    unit : {'m', 'mm', 'cm'}, optional
+        Translation unit for files whose columns do not state it (matrix form
+        defaults to metres; unlabelled ``x,y,z`` require it).
+    name : str
+        Name recorded on the table, e.g. ``"T_base_ee"``.
+
+    Raises
+    ------
+    InputError
+        Missing columns (the message lists what was found), non-numeric cells
+        or NaN (line and column), non-unit quaternions, non-rigid matrices,
+        duplicate ids, an empty table.
+    """
+    from calibkit.geometry import (
+        check_quaternion_xyzw,
+        check_transform,
+        make_transform,
+        matrix_from_euler,
+        matrix_from_quat_xyzw,
+    )
+
+    if unit is not None and unit not in LENGTH_UNITS_M:
+        raise InputError(f"unknown length unit {unit!r}; use one of {', '.join(LENGTH_UNITS_M)}")
+    table = read_csv_table(path)
+    src = table.source
+    header = table.header
+    if not table.rows:
+        raise InputError(f"{src}: no pose rows under the header")
+    ids: tuple[str, ...] | None = None
+    if "id" in header:
+        ids = tuple(table.column("id"))
+        seen: dict[str, int] = {}
+        for i, line in zip(ids, table.lines, strict=True):
+            if not i:
+                raise InputError(f"{src}: line {line}: empty id")
+            if i in seen:
+                raise InputError(f"{src}: line {line}: id {i!r} repeats line {seen[i]}")
+            seen[i] = line
+    n = len(table.rows)
+    euler_cols = sorted(
+        (m.group(2), h, m.group(1), m.group(3)) for h in header if (m := _EULER_RE.match(h))
+    )
+    if all(c in header for c in _MATRIX_COLS):
+        M = table.floats(_MATRIX_COLS).reshape(n, 4, 4)
+        scale = LENGTH_UNITS_M[unit or "m"]
+        for k, line in enumerate(table.lines):
+            check_transform(M[k], source=f"{src}: line {line}")
+        M[:, :3, 3] *= scale
+        T = M
+    elif {"qx", "qy", "qz", "qw"} <= set(header):
+        cols, scale = _translation_columns(header, unit, src)
+        t = table.floats(cols) * scale
+        q = table.floats(["qx", "qy", "qz", "qw"])
+        for k, line in enumerate(table.lines):
+            q[k] = check_quaternion_xyzw(q[k], source=f"{src}: line {line}")
+        T = make_transform(matrix_from_quat_xyzw(q), t)
+    elif len(euler_cols) == 3:
+        seqs = {e[2] for e in euler_cols}
+        units = {e[3] for e in euler_cols}
+        if len(seqs) != 1 or len(units) != 1 or [e[0] for e in euler_cols] != ["1", "2", "3"]:
+            raise InputError(
+                f"{src}: Euler columns must be euler_SEQ_1_UNIT, euler_SEQ_2_UNIT, "
+                f"euler_SEQ_3_UNIT with one sequence and unit; found {[e[1] for e in euler_cols]}"
+            )
+        cols, scale = _translation_columns(header, unit, src)
+        t = table.floats(cols) * scale
+        angles = table.floats([e[1] for e in euler_cols])
+        R = matrix_from_euler(angles, seqs.pop(), degrees=units.pop() == "deg")
+        T = make_transform(R, t)
+    else:
+        missing = [c for c in ("qx", "qy", "qz", "qw") if c not in header]
+        raise InputError(
+            f"{src}: not a pose table: missing column(s) {', '.join(missing)} (quaternion form "
+            f"x_m,y_m,z_m,qx,qy,qz,qw), nor m00…m33 (matrix form) nor euler_SEQ_k_UNIT columns; "
+            f"found: {', '.join(header)}"
+        )
+    return PoseTable(T=T, ids=ids, name=name, source=src)
+
+
+POSE_FORMS = ("quat", "matrix", "euler")
+
+
+def write_poses_csv(
+    path: str | os.PathLike[str],
+    table: PoseTable,
+    *,
+    form: str = "quat",
+    euler_seq: str = "ZYX",
+    degrees: bool = True,
+    precision: int = 12,
+) -> None:
+    """Write a pose table atomically in the ``quat``, ``matrix`` or ``euler`` form (metres)."""
+    from calibkit.geometry import euler_from_matrix, quat_xyzw_from_matrix
+
+    if form not in POSE_FORMS:
+        raise InputError(f"unknown pose form {form!r}; use one of {', '.join(POSE_FORMS)}")
+    T = np.asarray(table.T, dtype=float).reshape(-1, 4, 4)
+    fmt = f"{{:.{precision}g}}"
+    if form == "quat":
+        header = ["x_m", "y_m", "z_m", "qx", "qy", "qz", "qw"]
+        vals = np.hstack([T[:, :3, 3], quat_xyzw_from_matrix(T[:, :3, :3])])
+    elif form == "matrix":
+        header = list(_MATRIX_COLS)
+        vals = T.reshape(-1, 16)
+    else:
+        u = "deg" if degrees else "rad"
+        header = ["x_m", "y_m", "z_m"] + [f"euler_{euler_seq}_{k}_{u}" for k in (1, 2, 3)]
+        vals = np.hstack([T[:, :3, 3], euler_from_matrix(T[:, :3, :3], euler_seq, degrees=degrees)])
+    if table.ids is not None:
+        header = ["id", *header]
+    with atomic_write(path, newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(header)
+        for k, row in enumerate(vals):
+            cells = [fmt.format(float(v)) for v in row]
+            w.writerow([table.ids[k], *cells] if table.ids is not None else cells)
