@@ -30,3 +30,20 @@ def stage_camera(*, out_dir: Path, seed: int) -> str:
     err = float(np.nanmax(np.linalg.norm(p_back - p, axis=1)))
     save_camera(out_dir / "camera.yaml", cam)
     return f"{n} points, worst round-trip error {err * 1e3:.2e} mm (camera.yaml written)"
+
+
+def stage_kinematics(*, out_dir: Path, seed: int) -> str:
+    """Forward kinematics of the shipped RM65-B table through pinocchio: the zero pose
+    against its published height, and the table against its standard-DH twin."""
+    from calibkit.kinematics import Robot, load_robot
+
+    rng = np.random.default_rng(seed)
+    robot = load_robot("rm65b")
+    z_mm = 1000.0 * robot.fk(np.zeros(robot.n_joints))[2, 3]
+    Q = robot.random_configurations(1000, rng)
+    twin = Robot(robot.table.to_dh())
+    diff_m = float(np.abs(robot.fk_many(Q)[:, :3, 3] - twin.fk_many(Q)[:, :3, 3]).max())
+    return (
+        f"RM65-B flange at zero joints {z_mm:.1f} mm above the base (published 850.5); "
+        f"MD-H vs DH twin over 1000 poses: max {diff_m * 1e3:.1e} mm"
+    )

@@ -12,7 +12,7 @@ import click
 STAGES: list[tuple[str, str | None]] = [
     ("camera model (project / unproject round trip)", "calibkit.demo:stage_camera"),
     ("intrinsics (Zhang calibration from rendered boards)", None),
-    ("kinematics (forward kinematics from a DH table)", None),
+    ("kinematics (forward kinematics from a DH table)", "calibkit.demo:stage_kinematics"),
     ("hand-eye calibration", None),
     ("localisation of occluded objects", None),
     ("error report", None),

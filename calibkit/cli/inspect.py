@@ -77,10 +77,28 @@ def describe_poses(path: Path) -> tuple[list[str], list[str]]:
     return lines, warns
 
 
+def describe_robot(path: Path) -> tuple[list[str], list[str]]:
+    from calibkit.cli.kinematics import table_lines
+    from calibkit.kinematics import Robot, load_robot_table
+
+    table = load_robot_table(path)
+    lines = [f"robot table: {path}", *table_lines(table)]
+    q0 = np.zeros(table.n_joints)
+    T = Robot(table).fk(q0, check_limits=False)
+    lines.append(
+        "flange at zero joint values: " + ", ".join(f"{v:.3f}" for v in 1000 * T[:3, 3]) + " mm"
+    )
+    warns = []
+    if not table.source:
+        warns.append("no 'source:' stated: say where the table was published")
+    return lines, warns
+
+
 #: kind → describer. Later workflows add their kinds (robot, target, handeye, …).
 DESCRIBERS: dict[str, Callable[[Path], tuple[list[str], list[str]]]] = {
     "camera": describe_camera,
     "poses": describe_poses,
+    "robot": describe_robot,
 }
 
 

@@ -29,7 +29,13 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "Convert camera and pose files between formats.",
     ),
     "demo": ("calibkit.cli.demo", "demo", "Run the end-to-end demo on embedded synthetic data."),
+    "fk": ("calibkit.cli.kinematics", "fk", "Forward kinematics: joint values -> T_base_ee."),
     "inspect": ("calibkit.cli.inspect", "inspect", "Pretty-print and check a calibkit file."),
+    "robot": (
+        "calibkit.cli.kinematics",
+        "robot",
+        "Robot tables: list, show, convert DH/MD-H, check vs URDF.",
+    ),
 }
 
 

@@ -1,0 +1,313 @@
+"""``calibkit fk`` and ``calibkit robot``: forward kinematics and robot tables."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+import numpy as np
+
+from calibkit.errors import InputError
+
+
+def _parse_joints(text: str, n: int, deg: bool) -> np.ndarray:
+    try:
+        vals = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise InputError(
+            f"--joints {text!r}: expected comma-separated numbers, e.g. 0,90,90,0,0,0"
+        ) from None
+    if len(vals) != n:
+        raise InputError(f"--joints: the robot has {n} joints, got {len(vals)} values")
+    q = np.array(vals)
+    return np.deg2rad(q) if deg else q
+
+
+def _pose_lines(T: np.ndarray) -> list[str]:
+    from calibkit.geometry import euler_from_matrix, quat_xyzw_from_matrix
+
+    q = quat_xyzw_from_matrix(T[:3, :3])
+    ypr = euler_from_matrix(T[:3, :3], "ZYX", degrees=True)
+    lines = ["T_base_ee (rotation | translation m):"]
+    lines += ["  [" + " ".join(f"{v:10.6f}" for v in row) + " ]" for row in T]
+    lines.append("translation_mm: " + ", ".join(f"{v:.3f}" for v in 1000 * T[:3, 3]))
+    lines.append("quaternion_xyzw: " + ", ".join(f"{v:.9f}" for v in q))
+    lines.append("yaw_pitch_roll_deg (ZYX intrinsic): " + ", ".join(f"{v:.4f}" for v in ypr))
+    return lines
+
+
+@click.command(
+    epilog="""\b
+Examples:
+  calibkit fk --robot rm65b --joints 0,90,90,0,0,0 --deg
+  calibkit fk --robot panda --joints 0,-0.785,0,-2.356,0,1.571,0.785 --json
+  calibkit fk --robot ur5e --joints-csv joints.csv -o robot_poses.csv
+  calibkit fk --robot my_arm.yaml --joints 0,0,0,0,0,0 --no-limits --frame tool
+"""
+)
+@click.option(
+    "--robot",
+    "robot_name",
+    required=True,
+    help="Shipped robot name (calibkit robot list) or a table file (.yaml/.csv).",
+)
+@click.option(
+    "--joints", help="Joint values, comma-separated (rad, or degrees with --deg; prismatic in m)."
+)
+@click.option("--deg", is_flag=True, help="--joints are in degrees.")
+@click.option(
+    "--joints-csv",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Joint log: columns q1_deg..qN_deg or q1_rad..qN_rad, optional id.",
+)
+@click.option(
+    "-o",
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Pose CSV to write (with --joints-csv).",
+)
+@click.option(
+    "--frame",
+    type=click.Choice(["ee", "tool"]),
+    default="ee",
+    show_default=True,
+    help="Flange (ee) or tool centre point.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the pose as JSON.")
+@click.option("--quat", is_flag=True, help="Print only x_m,y_m,z_m,qx,qy,qz,qw.")
+@click.option("--no-limits", is_flag=True, help="Allow joint values outside the table's limits.")
+@click.pass_obj
+def fk(obj, robot_name, joints, deg, joints_csv, out, frame, as_json, quat, no_limits) -> None:
+    """Forward kinematics: joint values -> T_base_ee (the flange pose in the base frame).
+
+    One configuration prints the pose; a joint log (--joints-csv) becomes a
+    pose CSV (x_m,y_m,z_m,qx,qy,qz,qw with the log's ids), the robot-pose input
+    of calibkit handeye.
+    """
+    from calibkit.kinematics import load_robot
+
+    robot = load_robot(robot_name)
+    if (joints is None) == (joints_csv is None):
+        raise InputError("give exactly one of --joints or --joints-csv")
+    if joints_csv is not None:
+        from calibkit.io import PoseTable, write_poses_csv
+        from calibkit.kinematics import read_joints_csv
+
+        if out is None:
+            raise InputError("--joints-csv needs -o/--out for the pose CSV")
+        log = read_joints_csv(joints_csv, n_joints=robot.n_joints)
+        T = robot.fk_many(
+            robot.check_joints(log.q, check_limits=not no_limits, source=str(joints_csv)),
+            frame=frame,
+            check_limits=False,
+        )
+        write_poses_csv(out, PoseTable(T=T, ids=log.ids, name=f"T_base_{frame}"))
+        obj.info(f"wrote {len(T)} poses T_base_{frame} to {out}")
+        return
+    q = _parse_joints(joints, robot.n_joints, deg)
+    T = robot.fk(q, frame=frame, check_limits=not no_limits)
+    from calibkit.geometry import quat_xyzw_from_matrix
+
+    if as_json:
+        click.echo(
+            json.dumps(
+                {
+                    "robot": robot.name,
+                    "frame": f"T_base_{frame}",
+                    "joints_rad": q.tolist(),
+                    "matrix": T.tolist(),
+                    "translation_m": T[:3, 3].tolist(),
+                    "quaternion_xyzw": quat_xyzw_from_matrix(T[:3, :3]).tolist(),
+                },
+                indent=2,
+            )
+        )
+    elif quat:
+        click.echo("x_m,y_m,z_m,qx,qy,qz,qw")
+        click.echo(",".join(f"{v:.12g}" for v in [*T[:3, 3], *quat_xyzw_from_matrix(T[:3, :3])]))
+    else:
+        for line in _pose_lines(T):
+            click.echo(line.replace("T_base_ee", f"T_base_{frame}"))
+
+
+@click.group(
+    epilog="""\b
+Examples:
+  calibkit robot list
+  calibkit robot show rm65b
+  calibkit robot show ur5 --unit mm --angle-unit deg
+  calibkit robot check panda --urdf panda.urdf
+  calibkit robot convert ur5 ur5_mdh.yaml --to mdh
+"""
+)
+def robot() -> None:
+    """Robot tables: list the shipped ones, show, convert DH <-> MD-H, check against a URDF."""
+
+
+@robot.command("list", epilog="\b\nExample:\n  calibkit robot list")
+def robot_list() -> None:
+    """List the robots shipped with calibkit."""
+    from calibkit.kinematics import load_robot, robot_names
+
+    for name in robot_names():
+        r = load_robot(name)
+        click.echo(f"{name:8s} {r.n_joints} joints, {r.table.convention:3s}  {r.table.description}")
+
+
+def table_lines(table, length_unit: str = "mm", angle_unit: str = "deg") -> list[str]:
+    from calibkit.kinematics import ANGLE_UNITS, LENGTH_UNITS
+
+    L = 1 / LENGTH_UNITS[length_unit]
+    A = 1 / ANGLE_UNITS[angle_unit]
+    conv = (
+        "modified DH (Craig): RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i) TransZ(d_i)"
+        if table.convention == "mdh"
+        else "standard DH: RotZ(theta_i) TransZ(d_i) TransX(a_i) RotX(alpha_i)"
+    )
+    lines = [f"robot: {table.name}  {table.description}", f"convention: {conv}"]
+    a_name = "a_{i-1}" if table.convention == "mdh" else "a_i"
+    al_name = "alpha_{i-1}" if table.convention == "mdh" else "alpha_i"
+    hdr = f"  {'joint':14s} {'type':9s} {a_name + ' ' + length_unit:>12s} {al_name + ' ' + angle_unit:>15s} {'d ' + length_unit:>10s} {'offset ' + angle_unit:>11s}   limits"
+    lines.append(hdr)
+    for j in table.joints:
+        qs, qu = (A, angle_unit) if j.type == "revolute" else (L, length_unit)
+        lim = (
+            "none"
+            if j.lower is None and j.upper is None
+            else f"[{'-inf' if j.lower is None else f'{j.lower * qs:.4g}'}, {'inf' if j.upper is None else f'{j.upper * qs:.4g}'}] {qu}"
+        )
+        lines.append(
+            f"  {j.name:14s} {j.type:9s} {j.a * L:12.4f} {j.alpha * A:15.4f} {j.d * L:10.4f} {j.theta_offset * A:11.4f}   {lim}"
+        )
+    for label, T in (
+        ("T_base_link0", table.T_base_link0),
+        ("T_flange", table.T_flange),
+        ("T_ee_tool", table.T_ee_tool),
+    ):
+        if T is not None and not np.allclose(T, np.eye(4)):
+            from calibkit.geometry import euler_from_matrix
+
+            rpy = euler_from_matrix(T[:3, :3], "xyz", degrees=True)
+            lines.append(
+                f"  {label}: translation {', '.join(f'{v * L:.4f}' for v in T[:3, 3])} {length_unit}, rpy (xyz fixed) {', '.join(f'{v:.4f}' for v in rpy)} deg"
+            )
+    if table.source:
+        lines.append(f"source: {' '.join(table.source.split())}")
+    return lines
+
+
+@robot.command(
+    "show",
+    epilog="\b\nExamples:\n  calibkit robot show rm65b\n  calibkit robot show panda --unit m --angle-unit rad",
+)
+@click.argument("name")
+@click.option(
+    "--unit", "length_unit", type=click.Choice(["mm", "m"]), default="mm", show_default=True
+)
+@click.option("--angle-unit", type=click.Choice(["deg", "rad"]), default="deg", show_default=True)
+def robot_show(name: str, length_unit: str, angle_unit: str) -> None:
+    """Print a robot's table with units and its source."""
+    from calibkit.kinematics import load_robot
+
+    for line in table_lines(load_robot(name).table, length_unit, angle_unit):
+        click.echo(line)
+
+
+@robot.command(
+    "convert",
+    epilog="\b\nExamples:\n  calibkit robot convert ur5 ur5_mdh.yaml --to mdh\n  calibkit robot convert arm.csv arm.yaml",
+)
+@click.argument("name")
+@click.argument("dst", type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--to",
+    "to",
+    type=click.Choice(["dh", "mdh", "same"]),
+    default="same",
+    show_default=True,
+    help="Convention of the output (same kinematics, different frames).",
+)
+@click.option(
+    "--unit", "length_unit", type=click.Choice(["mm", "m"]), default="m", show_default=True
+)
+@click.option("--angle-unit", type=click.Choice(["deg", "rad"]), default="rad", show_default=True)
+@click.pass_obj
+def robot_convert(obj, name: str, dst: Path, to: str, length_unit: str, angle_unit: str) -> None:
+    """Write a robot table as YAML, optionally converted between DH and modified DH."""
+    from calibkit.io import write_yaml
+    from calibkit.kinematics import load_robot
+
+    table = load_robot(name).table
+    if to == "dh":
+        table = table.to_dh()
+    elif to == "mdh":
+        table = table.to_mdh()
+    write_yaml(dst, table.to_dict(length_unit=length_unit, angle_unit=angle_unit))
+    obj.info(f"wrote {table.name} ({table.convention}) to {dst}")
+
+
+@robot.command(
+    "check",
+    epilog="\b\nExamples:\n  calibkit robot check panda --urdf panda.urdf\n  calibkit robot check ur5 --urdf ur5_robot.urdf --tip-link tool0 -n 500",
+)
+@click.argument("name")
+@click.option(
+    "--urdf",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="URDF file to compare with.",
+)
+@click.option("--base-link", help="URDF link taken as the robot base (default: the URDF root).")
+@click.option(
+    "--tip-link",
+    help="URDF link taken as the flange (default: tool0 / flange / *_link8 / ee_link).",
+)
+@click.option(
+    "-n",
+    "n_configs",
+    type=click.IntRange(10, 100000),
+    default=200,
+    show_default=True,
+    help="Random configurations.",
+)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--position-tol-mm", type=float, default=1e-3, show_default=True)
+@click.option("--rotation-tol-deg", type=float, default=np.rad2deg(1e-6), show_default=True)
+def robot_check(
+    name, urdf, base_link, tip_link, n_configs, seed, position_tol_mm, rotation_tol_deg
+) -> None:
+    """Compare a table's forward kinematics with a URDF's.
+
+    The constant offsets between the two base frames and the two flange frames
+    are estimated first (URDFs and DH tables rarely put frames in the same place);
+    then the worst residual over random configurations is reported. Exit 3 when it
+    exceeds the tolerances.
+    """
+    from calibkit.geometry import euler_from_matrix
+    from calibkit.kinematics import compare_with_urdf, load_robot
+
+    r = load_robot(name)
+    c = compare_with_urdf(
+        r,
+        urdf,
+        base_link=base_link,
+        tip_link=tip_link,
+        n=n_configs,
+        rng=np.random.default_rng(seed),
+    )
+    for label, T in (("T_urdfbase_base", c.T_urdfbase_base), ("T_ee_tip", c.T_ee_tip)):
+        rpy = euler_from_matrix(T[:3, :3], "xyz", degrees=True)
+        click.echo(
+            f"{label}: translation {', '.join(f'{v * 1000:.4f}' for v in T[:3, 3])} mm, rpy (xyz fixed) {', '.join(f'{v:.4f}' for v in rpy)} deg"
+        )
+    click.echo(f"URDF chain {c.base_link} -> {c.tip_link}: joints {', '.join(c.joint_names)}")
+    click.echo(
+        f"worst residual over {c.n_configurations} configurations: position {c.max_position_error_m * 1000:.3g} mm, rotation {np.rad2deg(c.max_rotation_error_rad):.3g} deg"
+    )
+    ok = c.passed(
+        position_tol_m=position_tol_mm / 1000, rotation_tol_rad=np.deg2rad(rotation_tol_deg)
+    )
+    click.echo("check: " + ("PASS" if ok else "FAIL"))
+    if not ok:
+        raise click.exceptions.Exit(3)

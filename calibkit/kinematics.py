@@ -1,0 +1,947 @@
+"""Robot kinematics from Denavit–Hartenberg tables, computed through pinocchio.
+
+Two conventions, per joint ``i`` (θᵢ = qᵢ + offsetᵢ for revolute joints,
+dᵢ + qᵢ for prismatic ones):
+
+* ``mdh`` — modified DH (Craig): ``T_{i-1,i} = RotX(α_{i-1}) · TransX(a_{i-1}) · RotZ(θᵢ) · TransZ(dᵢ)``.
+  Row ``i`` holds ``(a_{i-1}, α_{i-1}, dᵢ, offsetᵢ)``.
+* ``dh`` — standard DH: ``T_{i-1,i} = RotZ(θᵢ) · TransZ(dᵢ) · TransX(aᵢ) · RotX(αᵢ)``.
+
+Then ``T_base_ee = T_base_link0 · Π T_{i-1,i} · T_flange`` and, with a tool,
+``T_base_tool = T_base_ee · T_ee_tool``. ``ee`` is the flange, the frame a robot
+controller reports.
+
+A table becomes a pinocchio ``Model`` (revolute-z / prismatic-z joints whose
+placements come from the convention), so forward kinematics, frame placements
+and Jacobians come from pinocchio. :meth:`Robot.fk_many` evaluates many
+configurations at once with batched numpy products over the same joint
+placements (a test checks it against pinocchio to 1e-12).
+
+Robot files are YAML (``kind: robot``) with the units stated
+(``length_unit: mm|m``, ``angle_unit: deg|rad``) or CSV with units in the column
+names (``a_mm, alpha_deg, d_mm, theta_offset_deg``). The shipped library lives in
+``calibkit/data/robots/`` (:func:`robot_names`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from calibkit.errors import CalibkitWarning, InputError
+
+__all__ = [
+    "Joint",
+    "Robot",
+    "RobotTable",
+    "UrdfComparison",
+    "compare_with_urdf",
+    "load_robot",
+    "load_robot_table",
+    "read_joints_csv",
+    "robot_names",
+]
+
+CONVENTIONS = ("dh", "mdh")
+JOINT_TYPES = ("revolute", "prismatic")
+LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
+ANGLE_UNITS = {"rad": 1.0, "deg": np.pi / 180.0}
+
+
+# --------------------------------------------------------------------------- elementary transforms
+
+
+def _rot_x(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
+def _trans(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def mdh_link(a: float, alpha: float, d: float, theta: float) -> np.ndarray:
+    """Craig's link transform ``RotX(α) · TransX(a) · RotZ(θ) · TransZ(d)`` (m, rad)."""
+    return _rot_x(alpha) @ _trans(x=a) @ _rot_z(theta) @ _trans(z=d)
+
+
+def dh_link(a: float, alpha: float, d: float, theta: float) -> np.ndarray:
+    """Standard DH link transform ``RotZ(θ) · TransZ(d) · TransX(a) · RotX(α)`` (m, rad)."""
+    return _rot_z(theta) @ _trans(z=d) @ _trans(x=a) @ _rot_x(alpha)
+
+
+# --------------------------------------------------------------------------- table
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One row of a DH / MD-H table, SI units.
+
+    ``a``, ``alpha`` are ``a_{i-1}``, ``α_{i-1}`` in the ``mdh`` convention and
+    ``aᵢ``, ``αᵢ`` in ``dh``. Limits are on the joint variable q (rad for
+    revolute, m for prismatic); ``None`` means unlimited.
+    """
+
+    name: str
+    a: float
+    alpha: float
+    d: float
+    theta_offset: float = 0.0
+    type: str = "revolute"
+    lower: float | None = None
+    upper: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class RobotTable:
+    """A robot's kinematic table.
+
+    Attributes
+    ----------
+    convention : {'dh', 'mdh'}
+    joints : tuple of Joint
+    T_base_link0 : np.ndarray, shape (4, 4)
+        Fixed transform from the robot base frame to the table's frame 0.
+    T_flange : np.ndarray, shape (4, 4)
+        Fixed transform from the last table frame to the flange ``ee``.
+    T_ee_tool : np.ndarray, shape (4, 4), optional
+        Tool centre point in the flange frame.
+    source : str
+        Where the numbers were published.
+    """
+
+    name: str
+    convention: str
+    joints: tuple[Joint, ...]
+    T_base_link0: np.ndarray = field(default_factory=lambda: np.eye(4))
+    T_flange: np.ndarray = field(default_factory=lambda: np.eye(4))
+    T_ee_tool: np.ndarray | None = None
+    source: str = ""
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if self.convention not in CONVENTIONS:
+            raise InputError(
+                f"unknown convention {self.convention!r}; use 'dh' (standard) or 'mdh' (modified, Craig)"
+            )
+        if not self.joints:
+            raise InputError(f"robot {self.name!r} has no joints")
+        for j in self.joints:
+            if j.type not in JOINT_TYPES:
+                raise InputError(
+                    f"joint {j.name}: unknown type {j.type!r}; use revolute or prismatic"
+                )
+            if j.lower is not None and j.upper is not None and j.lower > j.upper:
+                raise InputError(
+                    f"joint {j.name}: lower limit {j.lower} is above upper limit {j.upper}"
+                )
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+    def link_transform(self, i: int, q_i: float) -> np.ndarray:
+        """``T_{i-1,i}`` of joint ``i`` (0-based) at joint value ``q_i`` (rad or m)."""
+        j = self.joints[i]
+        theta = j.theta_offset + (q_i if j.type == "revolute" else 0.0)
+        d = j.d + (q_i if j.type == "prismatic" else 0.0)
+        f = mdh_link if self.convention == "mdh" else dh_link
+        return f(j.a, j.alpha, d, theta)
+
+    def fk_reference(self, q: Sequence[float]) -> np.ndarray:
+        """``T_base_ee`` by the textbook product of link matrices (plain numpy, no pinocchio).
+
+        Kept as the independent reference the pinocchio path is tested against.
+        """
+        T = self.T_base_link0.copy()
+        for i, qi in enumerate(q):
+            T = T @ self.link_transform(i, float(qi))
+        return T @ self.T_flange
+
+    def to_mdh(self) -> RobotTable:
+        """The same kinematics (identical ``T_base_ee``) in the modified convention."""
+        if self.convention == "mdh":
+            return self
+        js = []
+        prev_a, prev_alpha = 0.0, 0.0
+        for j in self.joints:
+            js.append(dataclasses.replace(j, a=prev_a, alpha=prev_alpha))
+            prev_a, prev_alpha = j.a, j.alpha
+        last = self.joints[-1]
+        T_flange = _trans(x=last.a) @ _rot_x(last.alpha) @ self.T_flange
+        return dataclasses.replace(self, convention="mdh", joints=tuple(js), T_flange=T_flange)
+
+    def to_dh(self) -> RobotTable:
+        """The same kinematics (identical ``T_base_ee``) in the standard convention."""
+        if self.convention == "dh":
+            return self
+        js = []
+        for k, j in enumerate(self.joints):
+            nxt = self.joints[k + 1] if k + 1 < len(self.joints) else None
+            js.append(
+                dataclasses.replace(j, a=nxt.a if nxt else 0.0, alpha=nxt.alpha if nxt else 0.0)
+            )
+        first = self.joints[0]
+        T_base_link0 = self.T_base_link0 @ _rot_x(first.alpha) @ _trans(x=first.a)
+        return dataclasses.replace(
+            self, convention="dh", joints=tuple(js), T_base_link0=T_base_link0
+        )
+
+    def to_dict(self, *, length_unit: str = "m", angle_unit: str = "rad") -> dict[str, Any]:
+        """The YAML layout (``kind: robot``) in the given units."""
+        from calibkit import __version__
+        from calibkit.geometry import quat_xyzw_from_matrix
+
+        L = 1.0 / LENGTH_UNITS[length_unit]
+        A = 1.0 / ANGLE_UNITS[angle_unit]
+
+        def tf(T: np.ndarray) -> dict[str, Any]:
+            return {
+                "translation": (T[:3, 3] * L).tolist(),
+                "quaternion_xyzw": quat_xyzw_from_matrix(T[:3, :3]).tolist(),
+            }
+
+        rows = []
+        for j in self.joints:
+            qs = A if j.type == "revolute" else L
+            row: dict[str, Any] = {
+                "name": j.name,
+                "a": j.a * L,
+                "alpha": j.alpha * A,
+                "d": j.d * L,
+                "theta_offset": j.theta_offset * A,
+            }
+            if j.type != "revolute":
+                row["type"] = j.type
+            if j.lower is not None or j.upper is not None:
+                row["limits"] = [
+                    None if j.lower is None else j.lower * qs,
+                    None if j.upper is None else j.upper * qs,
+                ]
+            rows.append(row)
+        d: dict[str, Any] = {
+            "kind": "robot",
+            "calibkit_version": __version__,
+            "name": self.name,
+            "description": self.description,
+            "source": self.source,
+            "convention": self.convention,
+            "length_unit": length_unit,
+            "angle_unit": angle_unit,
+            "joints": rows,
+        }
+        if not np.allclose(self.T_base_link0, np.eye(4), atol=0):
+            d["base"] = tf(self.T_base_link0)
+        if not np.allclose(self.T_flange, np.eye(4), atol=0):
+            d["flange"] = tf(self.T_flange)
+        if self.T_ee_tool is not None:
+            d["tool"] = tf(self.T_ee_tool)
+        return d
+
+
+# --------------------------------------------------------------------------- reading tables
+
+_PI_RE = re.compile(
+    r"^\s*([+-])?\s*(\d+(?:\.\d*)?|\.\d+)?\s*\*?\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$", re.I
+)
+
+
+def _number(v: Any, where: str) -> float:
+    """A number, or an expression of π such as ``-pi/2`` or ``2*pi/3`` (tables print π)."""
+    if isinstance(v, bool) or v is None:
+        raise InputError(f"{where}: expected a number, got {v!r}")
+    if isinstance(v, (int, float)):
+        x = float(v)
+    else:
+        s = str(v).strip()
+        m = _PI_RE.match(s.replace("π", "pi"))
+        if m:
+            sign = -1.0 if m.group(1) == "-" else 1.0
+            x = sign * float(m.group(2) or 1.0) * np.pi / float(m.group(3) or 1.0)
+        else:
+            try:
+                x = float(s)
+            except ValueError:
+                raise InputError(f"{where}: {v!r} is not a number") from None
+    if not np.isfinite(x):
+        raise InputError(f"{where}: value is {v!r}")
+    return x
+
+
+def _transform_spec(spec: Any, L: float, A: float, where: str, convention: str) -> np.ndarray:
+    """A fixed transform given as translation + quaternion_xyzw / rpy, a 4x4 matrix, or a DH row."""
+    from calibkit.geometry import (
+        check_quaternion_xyzw,
+        check_transform,
+        make_transform,
+        matrix_from_euler,
+        matrix_from_quat_xyzw,
+    )
+
+    if not isinstance(spec, Mapping):
+        raise InputError(
+            f"{where}: expected a mapping (translation + quaternion_xyzw / rpy, matrix, or a, alpha, d, theta)"
+        )
+    if "matrix" in spec:
+        M = np.array(spec["matrix"], dtype=float)
+        M = check_transform(M, source=where).copy()
+        M[:3, 3] *= L
+        return M
+    if {"a", "alpha", "d"} & set(spec):
+        a = _number(spec.get("a", 0), f"{where}.a") * L
+        alpha = _number(spec.get("alpha", 0), f"{where}.alpha") * A
+        d = _number(spec.get("d", 0), f"{where}.d") * L
+        th = _number(spec.get("theta", 0), f"{where}.theta") * A
+        return (mdh_link if convention == "mdh" else dh_link)(a, alpha, d, th)
+    t = (
+        np.array([_number(v, f"{where}.translation") for v in spec.get("translation", [0, 0, 0])])
+        * L
+    )
+    if t.shape != (3,):
+        raise InputError(f"{where}.translation: expected 3 values")
+    if "quaternion_xyzw" in spec:
+        R = matrix_from_quat_xyzw(
+            check_quaternion_xyzw(np.array(spec["quaternion_xyzw"], float), source=where)
+        )
+    elif "rpy" in spec:
+        # URDF rpy: fixed-axis roll about x, pitch about y, yaw about z (extrinsic 'xyz').
+        rpy = [_number(v, f"{where}.rpy") * A for v in spec["rpy"]]
+        R = matrix_from_euler(rpy, "xyz", degrees=False)
+    elif "quaternion" in spec:
+        raise InputError(
+            f"{where}: bare 'quaternion' is ambiguous; write quaternion_xyzw: [x, y, z, w]"
+        )
+    else:
+        R = np.eye(3)
+    return make_transform(R, t)
+
+
+def _check_magnitudes(lengths_m: Sequence[float], length_unit: str, where: str) -> None:
+    """Warn when the declared length unit does not fit the numbers (mm read as m, or m as mm)."""
+    big = max((abs(x) for x in lengths_m), default=0.0)
+    if length_unit == "m" and big > 5.0:
+        warnings.warn(
+            f"{where}: a length of {big:g} m in a robot table; are the values millimetres?",
+            CalibkitWarning,
+            stacklevel=3,
+        )
+    if length_unit == "mm" and 0 < big < 0.005:
+        warnings.warn(
+            f"{where}: longest link {big * 1000:g} mm; are the values metres?",
+            CalibkitWarning,
+            stacklevel=3,
+        )
+
+
+def _joint_from_row(row: Mapping[str, Any], k: int, L: float, A: float, where: str) -> Joint:
+    name = str(row.get("name", f"joint{k + 1}"))
+    w = f"{where}: joint {k + 1} ({name})"
+    missing = [c for c in ("a", "alpha", "d") if c not in row]
+    if missing:
+        raise InputError(
+            f"{w}: missing {', '.join(missing)}; each joint needs a, alpha, d (and theta_offset)"
+        )
+    jtype = str(row.get("type", "revolute")).lower()
+    if jtype not in JOINT_TYPES:
+        raise InputError(f"{w}: unknown joint type {jtype!r}; use revolute or prismatic")
+    qs = A if jtype == "revolute" else L
+    lo = hi = None
+    lim = row.get("limits")
+    if lim is not None:
+        if not isinstance(lim, Sequence) or len(lim) != 2:
+            raise InputError(f"{w}: limits must be [lower, upper]")
+        lo = None if lim[0] is None else _number(lim[0], f"{w} lower limit") * qs
+        hi = None if lim[1] is None else _number(lim[1], f"{w} upper limit") * qs
+    if "lower" in row and row["lower"] not in (None, ""):
+        lo = _number(row["lower"], f"{w} lower limit") * qs
+    if "upper" in row and row["upper"] not in (None, ""):
+        hi = _number(row["upper"], f"{w} upper limit") * qs
+    if lo is not None and hi is not None and lo > hi:
+        raise InputError(f"{w}: lower limit is above the upper limit")
+    return Joint(
+        name=name,
+        a=_number(row["a"], f"{w}.a") * L,
+        alpha=_number(row["alpha"], f"{w}.alpha") * A,
+        d=_number(row["d"], f"{w}.d") * L,
+        theta_offset=_number(row.get("theta_offset", 0.0), f"{w}.theta_offset") * A,
+        type=jtype,
+        lower=lo,
+        upper=hi,
+    )
+
+
+def _convention(value: Any, source: str) -> str:
+    conv = str(value or "").strip().lower()
+    conv = {
+        "modified": "mdh",
+        "modified_dh": "mdh",
+        "craig": "mdh",
+        "standard": "dh",
+        "standard_dh": "dh",
+        "classic": "dh",
+    }.get(conv, conv)
+    if conv not in CONVENTIONS:
+        raise InputError(
+            f"{source}: unknown or missing convention {value!r}; use dh (standard) or mdh (modified, Craig)"
+        )
+    return conv
+
+
+def robot_table_from_dict(doc: Mapping[str, Any], *, source: str = "robot") -> RobotTable:
+    """Build a :class:`RobotTable` from the YAML layout (``kind: robot``)."""
+    if not isinstance(doc, Mapping):
+        raise InputError(f"{source}: expected a mapping with kind: robot")
+    if doc.get("kind", "robot") != "robot":
+        raise InputError(f"{source}: is a calibkit '{doc.get('kind')}' file, not a robot table")
+    conv = _convention(doc.get("convention"), source)
+    lu, au = doc.get("length_unit"), doc.get("angle_unit")
+    if lu not in LENGTH_UNITS or au not in ANGLE_UNITS:
+        raise InputError(
+            f"{source}: declare the units: length_unit: {'|'.join(LENGTH_UNITS)} and angle_unit: deg|rad "
+            f"(got length_unit={lu!r}, angle_unit={au!r})"
+        )
+    L, A = LENGTH_UNITS[lu], ANGLE_UNITS[au]
+    rows = doc.get("joints")
+    if not isinstance(rows, Sequence) or isinstance(rows, str) or not rows:
+        raise InputError(f"{source}: 'joints' must be a non-empty list of joint rows")
+    joints = []
+    for k, row in enumerate(rows):
+        if not isinstance(row, Mapping):
+            raise InputError(
+                f"{source}: joint {k + 1}: expected a mapping with name, a, alpha, d, theta_offset"
+            )
+        joints.append(_joint_from_row(row, k, L, A, source))
+    names = [j.name for j in joints]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"{source}: duplicate joint name(s) {', '.join(dup)}")
+    _check_magnitudes([v for j in joints for v in (j.a / L, j.d / L)], lu, source)
+    kw: dict[str, Any] = {}
+    if "base" in doc:
+        kw["T_base_link0"] = _transform_spec(doc["base"], L, A, f"{source}: base", conv)
+    if "flange" in doc:
+        kw["T_flange"] = _transform_spec(doc["flange"], L, A, f"{source}: flange", conv)
+    if doc.get("tool") is not None:
+        kw["T_ee_tool"] = _transform_spec(doc["tool"], L, A, f"{source}: tool", conv)
+    return RobotTable(
+        name=str(doc.get("name", Path(source).stem)),
+        convention=conv,
+        joints=tuple(joints),
+        source=str(doc.get("source", "")),
+        description=str(doc.get("description", "")),
+        **kw,
+    )
+
+
+_UNIT_COL = re.compile(r"^(a|alpha|d|theta_offset)_(m|mm|cm|deg|rad)$")
+
+
+def _robot_table_from_csv(path: Path, convention: str | None) -> RobotTable:
+    from calibkit.io import read_csv_table
+
+    meta: dict[str, str] = {}
+    for line in path.read_text(encoding="utf-8-sig").splitlines():
+        s = line.strip()
+        if s.startswith("#") and ":" in s:
+            k, v = s[1:].split(":", 1)
+            meta[k.strip().lower()] = v.strip()
+    table = read_csv_table(path)
+    src = table.source
+    cols: dict[str, tuple[str, str]] = {}
+    for h in table.header:
+        m = _UNIT_COL.match(h)
+        if m:
+            cols[m.group(1)] = (h, m.group(2))
+    bare = [h for h in ("a", "alpha", "d", "theta_offset") if h in table.header]
+    if bare:
+        raise InputError(
+            f"{src}: column(s) {', '.join(bare)} do not declare a unit; name them like a_mm, alpha_deg, d_mm, theta_offset_deg"
+        )
+    missing = [c for c in ("a", "alpha", "d", "theta_offset") if c not in cols]
+    if missing:
+        raise InputError(
+            f"{src}: missing column(s) {', '.join(c + '_<unit>' for c in missing)}; found: {', '.join(table.header)}"
+        )
+    for c, (h, u) in cols.items():
+        want = ANGLE_UNITS if c in ("alpha", "theta_offset") else LENGTH_UNITS
+        if u not in want:
+            raise InputError(
+                f"{src}: column {h}: unit {u!r} is not a {'angle' if want is ANGLE_UNITS else 'length'} unit"
+            )
+    conv = convention or meta.get("convention")
+    if conv is None:
+        raise InputError(
+            f"{src}: state the convention: a line '# convention: dh' or '# convention: mdh' (or --convention)"
+        )
+    if not table.rows:
+        raise InputError(f"{src}: no joint rows under the header")
+    theta_scale = ANGLE_UNITS[cols["theta_offset"][1]]
+    d_scale = LENGTH_UNITS[cols["d"][1]]
+    joints = []
+    raw_lengths = []
+    for k, (r, line) in enumerate(zip(table.rows, table.lines, strict=True)):
+        row = dict(zip(table.header, r, strict=True))
+        w = f"{src}: line {line}"
+        si: dict[str, Any] = {}
+        for c, (h, u) in cols.items():
+            scale = ANGLE_UNITS[u] if c in ("alpha", "theta_offset") else LENGTH_UNITS[u]
+            si[c] = _number(row[h], f"{w}, column {h}") * scale
+            if c in ("a", "d"):
+                raw_lengths.append(si[c] / LENGTH_UNITS[cols["d"][1]])
+        jtype = (row.get("type") or "revolute").lower()
+        qs = theta_scale if jtype == "revolute" else d_scale
+        for lim in ("lower", "upper"):
+            if row.get(lim):
+                si[lim] = _number(row[lim], f"{w}, column {lim}") * qs
+        si["name"] = row.get("name") or f"joint{k + 1}"
+        si["type"] = jtype
+        joints.append(_joint_from_row(si, k, 1.0, 1.0, w))
+    _check_magnitudes(raw_lengths, cols["d"][1], src)
+    return RobotTable(
+        name=meta.get("name", path.stem),
+        convention=_convention(conv, src),
+        joints=tuple(joints),
+        source=meta.get("source", ""),
+        description=meta.get("description", ""),
+    )
+
+
+def load_robot_table(path: str | Path, *, convention: str | None = None) -> RobotTable:
+    """Read a robot table from YAML (``kind: robot``) or CSV (units in column names)."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{p}: file not found")
+    if p.suffix.lower() == ".csv":
+        return _robot_table_from_csv(p, convention)
+    from calibkit.io import read_yaml
+
+    doc = read_yaml(p)
+    if convention is not None and isinstance(doc, dict):
+        doc["convention"] = convention
+    return robot_table_from_dict(doc, source=str(p))
+
+
+def _library() -> Any:
+    return resources.files("calibkit") / "data" / "robots"
+
+
+def robot_names() -> list[str]:
+    """Names of the robots shipped with calibkit (``calibkit robot list``)."""
+    return sorted(p.name[:-5] for p in _library().iterdir() if p.name.endswith(".yaml"))
+
+
+def load_robot(name_or_path: str | Path) -> Robot:
+    """A :class:`Robot` from a library name (``rm65b``, ``panda``, ``ur5``, ``ur5e``) or a table file."""
+    s = str(name_or_path)
+    lib = _library() / f"{s.lower()}.yaml"
+    if "/" not in s and not s.endswith((".yaml", ".yml", ".csv")):
+        if not lib.is_file():
+            raise InputError(
+                f"unknown robot {s!r}; shipped robots: {', '.join(robot_names())} (or give a table file)"
+            )
+        with resources.as_file(lib) as p:
+            return Robot(load_robot_table(p))
+    return Robot(load_robot_table(s))
+
+
+# --------------------------------------------------------------------------- robot (pinocchio)
+
+
+class Robot:
+    """A kinematic chain built from a :class:`RobotTable` as a pinocchio model.
+
+    Frames: ``ee`` (flange) and, if the table has a tool, ``tool``.
+    """
+
+    def __init__(self, table: RobotTable) -> None:
+        self.table = table
+        self._pin: Any = None
+
+    @property
+    def name(self) -> str:
+        return self.table.name
+
+    @property
+    def n_joints(self) -> int:
+        return self.table.n_joints
+
+    # -------------------------------------------------------------- model construction
+
+    def _placements(self) -> tuple[list[np.ndarray], np.ndarray]:
+        """Joint placements (each relative to its parent joint) and the ee placement in the last joint."""
+        t = self.table
+        P = []
+        if t.convention == "mdh":
+            for i, j in enumerate(t.joints):
+                M = mdh_link(j.a, j.alpha, j.d, j.theta_offset)
+                P.append(t.T_base_link0 @ M if i == 0 else M)
+            ee = t.T_flange
+        else:
+            fixed = [dh_link(j.a, j.alpha, j.d, j.theta_offset) for j in t.joints]
+            P = [t.T_base_link0, *fixed[:-1]]
+            ee = fixed[-1] @ t.T_flange
+        return P, ee
+
+    @property
+    def model(self) -> Any:
+        """The pinocchio ``Model`` (built on first use)."""
+        return self._build()[0]
+
+    def _build(self) -> tuple[Any, Any, int, int | None]:
+        if self._pin is None:
+            import pinocchio as pin
+
+            model = pin.Model()
+            model.name = self.table.name
+            placements, ee = self._placements()
+            parent = 0
+            big = 1e10
+            for j, M in zip(self.table.joints, placements, strict=True):
+                jm = pin.JointModelRZ() if j.type == "revolute" else pin.JointModelPZ()
+                lo = np.array([-big if j.lower is None else j.lower])
+                hi = np.array([big if j.upper is None else j.upper])
+                parent = model.addJoint(
+                    parent, jm, pin.SE3(M), j.name, np.array([big]), np.array([big]), lo, hi
+                )
+            ee_id = model.addFrame(
+                pin.Frame("ee", parent, 0, pin.SE3(ee), pin.FrameType.OP_FRAME), False
+            )
+            tool_id = None
+            if self.table.T_ee_tool is not None:
+                tool_id = model.addFrame(
+                    pin.Frame(
+                        "tool",
+                        parent,
+                        ee_id,
+                        pin.SE3(ee @ self.table.T_ee_tool),
+                        pin.FrameType.OP_FRAME,
+                    ),
+                    False,
+                )
+            self._pin = (model, model.createData(), ee_id, tool_id)
+        return self._pin
+
+    def _frame_id(self, frame: str) -> int:
+        _, _, ee_id, tool_id = self._build()
+        if frame == "ee":
+            return int(ee_id)
+        if frame == "tool":
+            if tool_id is None:
+                raise InputError(
+                    f"robot {self.name!r} has no tool transform; add 'tool:' to its table"
+                )
+            return int(tool_id)
+        raise InputError(f"unknown frame {frame!r}; use 'ee' (flange) or 'tool'")
+
+    # -------------------------------------------------------------- joint values
+
+    def check_joints(
+        self, q: npt.ArrayLike, *, check_limits: bool = True, source: str | None = None
+    ) -> np.ndarray:
+        """Validate joint values (n,) or (m, n) in SI units; raise naming the joint that is off."""
+        qa = np.asarray(q, dtype=float)
+        pre = f"{source}: " if source else ""
+        if qa.shape[-1:] != (self.n_joints,):
+            raise InputError(
+                f"{pre}robot {self.name!r} has {self.n_joints} joints, got {qa.shape[-1] if qa.ndim else 1} joint values"
+            )
+        if not np.all(np.isfinite(qa)):
+            raise InputError(f"{pre}joint values contain NaN or infinite values")
+        if check_limits:
+            Q = qa.reshape(-1, self.n_joints)
+            for k, j in enumerate(self.table.joints):
+                lo = -np.inf if j.lower is None else j.lower
+                hi = np.inf if j.upper is None else j.upper
+                bad = np.nonzero((Q[:, k] < lo - 1e-12) | (Q[:, k] > hi + 1e-12))[0]
+                if bad.size:
+                    unit, s = ("deg", 180 / np.pi) if j.type == "revolute" else ("mm", 1000.0)
+                    row = f"row {bad[0] + 1}: " if qa.ndim > 1 else ""
+                    raise InputError(
+                        f"{pre}{row}{j.name} = {Q[bad[0], k] * s:.4g} {unit} is outside its limits "
+                        f"[{lo * s:.4g}, {hi * s:.4g}] {unit} (pass --no-limits / check_limits=False to allow)"
+                    )
+        return qa
+
+    # -------------------------------------------------------------- kinematics
+
+    def fk(self, q: npt.ArrayLike, *, frame: str = "ee", check_limits: bool = True) -> np.ndarray:
+        """``T_base_ee`` (or ``T_base_tool``) for one configuration, via pinocchio.
+
+        Parameters
+        ----------
+        q : array-like, shape (n_joints,)
+            Joint values, rad (revolute) / m (prismatic).
+        """
+        import pinocchio as pin
+
+        qa = self.check_joints(q, check_limits=check_limits)
+        model, data, _, _ = self._build()
+        fid = self._frame_id(frame)
+        pin.forwardKinematics(model, data, qa)
+        return np.array(pin.updateFramePlacement(model, data, fid).homogeneous)
+
+    def fk_many(
+        self, Q: npt.ArrayLike, *, frame: str = "ee", check_limits: bool = True
+    ) -> np.ndarray:
+        """``T_base_ee`` for many configurations (m, n_joints) → (m, 4, 4).
+
+        Batched numpy products over the pinocchio model's joint placements (the
+        same numbers pinocchio's ``forwardKinematics`` uses, one configuration
+        at a time); about 100x faster than looping over :meth:`fk`.
+        """
+        Qa = np.atleast_2d(self.check_joints(Q, check_limits=check_limits))
+        model, _, _, _ = self._build()
+        fid = self._frame_id(frame)
+        m = Qa.shape[0]
+        T = np.broadcast_to(np.eye(4), (m, 4, 4)).copy()
+        for k, j in enumerate(self.table.joints):
+            M = np.asarray(model.jointPlacements[k + 1].homogeneous)
+            J = np.broadcast_to(np.eye(4), (m, 4, 4)).copy()
+            qk = Qa[:, k]
+            if j.type == "revolute":
+                c, s = np.cos(qk), np.sin(qk)
+                J[:, 0, 0] = c
+                J[:, 0, 1] = -s
+                J[:, 1, 0] = s
+                J[:, 1, 1] = c
+            else:
+                J[:, 2, 3] = qk
+            T = (T @ M) @ J
+        return T @ np.asarray(model.frames[fid].placement.homogeneous)
+
+    def jacobian(
+        self,
+        q: npt.ArrayLike,
+        *,
+        frame: str = "ee",
+        reference: str = "local_world_aligned",
+        check_limits: bool = True,
+    ) -> np.ndarray:
+        """Geometric Jacobian (6, n_joints) of ``frame``: rows ``[v (m/s); ω (rad/s)]``.
+
+        ``reference``: ``world`` (spatial, base frame), ``local`` (the frame's own
+        axes) or ``local_world_aligned`` (frame origin, base-frame axes).
+        """
+        import pinocchio as pin
+
+        refs = {
+            "world": pin.ReferenceFrame.WORLD,
+            "local": pin.ReferenceFrame.LOCAL,
+            "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        }
+        if reference not in refs:
+            raise InputError(f"unknown reference {reference!r}; use {', '.join(refs)}")
+        qa = self.check_joints(q, check_limits=check_limits)
+        model, data, _, _ = self._build()
+        return np.array(
+            pin.computeFrameJacobian(model, data, qa, self._frame_id(frame), refs[reference])
+        )
+
+    def random_configurations(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """Uniform joint values within the limits (±π, or ±1 m for prismatic, where unlimited)."""
+        lo = np.array(
+            [
+                (-np.pi if j.type == "revolute" else -1.0) if j.lower is None else j.lower
+                for j in self.table.joints
+            ]
+        )
+        hi = np.array(
+            [
+                (np.pi if j.type == "revolute" else 1.0) if j.upper is None else j.upper
+                for j in self.table.joints
+            ]
+        )
+        return rng.uniform(lo, hi, size=(n, self.n_joints))
+
+
+# --------------------------------------------------------------------------- joint logs
+
+
+@dataclass(frozen=True)
+class JointLog:
+    """Joint values per station, SI units, with optional ids."""
+
+    q: np.ndarray  # (n_stations, n_joints) rad / m
+    ids: tuple[str, ...] | None
+    source: str = ""
+
+
+def read_joints_csv(path: str | Path, *, n_joints: int | None = None) -> JointLog:
+    """Read a joint table: columns ``q1_deg … qN_deg`` or ``q1_rad … qN_rad`` (prismatic
+    joints ``qK_m`` / ``qK_mm``), optional ``id``."""
+    from calibkit.io import read_csv_table
+
+    table = read_csv_table(path)
+    src = table.source
+    qcols: dict[int, tuple[str, float]] = {}
+    units = {"deg": np.pi / 180, "rad": 1.0, "m": 1.0, "mm": 1e-3}
+    for h in table.header:
+        m = re.match(r"^q(\d+)(?:_(deg|rad|m|mm))?$", h)
+        if m:
+            if m.group(2) is None:
+                raise InputError(
+                    f"{src}: column {h} does not state its unit; name it {h}_deg or {h}_rad"
+                )
+            qcols[int(m.group(1))] = (h, units[m.group(2)])
+    if not qcols:
+        raise InputError(
+            f"{src}: no joint columns q1_deg … (or q1_rad …); found: {', '.join(table.header)}"
+        )
+    idx = sorted(qcols)
+    if idx != list(range(1, len(idx) + 1)):
+        raise InputError(
+            f"{src}: joint columns must be q1 … qN without gaps; found {[qcols[i][0] for i in idx]}"
+        )
+    if n_joints is not None and len(idx) != n_joints:
+        raise InputError(f"{src}: {len(idx)} joint columns, the robot has {n_joints} joints")
+    if not table.rows:
+        raise InputError(f"{src}: no rows under the header")
+    q = table.floats([qcols[i][0] for i in idx]) * np.array([qcols[i][1] for i in idx])
+    ids = tuple(table.column("id")) if "id" in table.header else None
+    return JointLog(q=q, ids=ids, source=src)
+
+
+# --------------------------------------------------------------------------- URDF comparison
+
+
+@dataclass(frozen=True)
+class UrdfComparison:
+    """Result of comparing a table's FK with a URDF's, after estimating the constant offsets.
+
+    ``T_urdfbase_base`` and ``T_ee_tip`` satisfy ``FK_urdf(q) ≈ T_urdfbase_base · T_base_ee(q) · T_ee_tip``.
+    """
+
+    urdf: str
+    base_link: str
+    tip_link: str
+    n_configurations: int
+    T_urdfbase_base: np.ndarray
+    T_ee_tip: np.ndarray
+    max_position_error_m: float
+    max_rotation_error_rad: float
+    joint_names: tuple[str, ...]
+
+    def passed(self, *, position_tol_m: float = 1e-6, rotation_tol_rad: float = 1e-6) -> bool:
+        return (
+            self.max_position_error_m <= position_tol_m
+            and self.max_rotation_error_rad <= rotation_tol_rad
+        )
+
+
+_TIP_CANDIDATES = ("tool0", "flange", "panda_link8", "link8", "ee_link", "end_effector")
+
+
+def compare_with_urdf(
+    robot: Robot,
+    urdf: str | Path,
+    *,
+    base_link: str | None = None,
+    tip_link: str | None = None,
+    n: int = 200,
+    rng: np.random.Generator,
+) -> UrdfComparison:
+    """Compare ``robot``'s forward kinematics with a URDF's over ``n`` random configurations.
+
+    Joints of the URDF that do not move ``tip_link`` (grippers, fingers) are locked
+    at zero. The constant base and tip offsets between the two frame choices are
+    estimated in closed form (rotation axes aligned by SVD, translations by linear
+    least squares), then the worst residual is reported.
+    """
+    import pinocchio as pin
+
+    from calibkit.geometry import (
+        average_transforms,
+        invert_transform,
+        make_transform,
+        rotvec_from_matrix,
+        transform_distance,
+    )
+
+    up = Path(urdf)
+    if not up.is_file():
+        raise InputError(f"{up}: URDF file not found")
+    try:
+        full = pin.buildModelFromUrdf(str(up))
+    except (RuntimeError, ValueError) as exc:
+        raise InputError(
+            f"{up}: cannot read URDF: {str(exc).strip().splitlines()[0] if str(exc).strip() else 'parse error'}"
+        ) from None
+    names = [f.name for f in full.frames]
+    if tip_link is None:
+        tip_link = next((c for c in _TIP_CANDIDATES if c in names), None)
+        if tip_link is None:
+            raise InputError(
+                f"{up}: cannot guess the flange link; pass tip_link (links: {', '.join(names)})"
+            )
+    for lk in (tip_link, base_link):
+        if lk is not None and lk not in names:
+            raise InputError(
+                f"{up}: no link {lk!r}; links: {', '.join(n for n in names if n != 'universe')}"
+            )
+    tip_joint = full.frames[full.getFrameId(tip_link)].parentJoint
+    chain = [int(i) for i in full.supports[tip_joint] if int(i) != 0]
+    lock = [i for i in range(1, full.njoints) if i not in chain]
+    model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+    if model.nq != robot.n_joints:
+        raise InputError(
+            f"{up}: the chain to {tip_link!r} has {model.nq} joints "
+            f"({', '.join(model.names[1:])}), robot {robot.name!r} has {robot.n_joints}"
+        )
+    data = model.createData()
+    tip_id = model.getFrameId(tip_link)
+    base_id = model.getFrameId(base_link) if base_link is not None else None
+    Q = robot.random_configurations(n, rng)
+    U = np.empty((n, 4, 4))
+    for k, q in enumerate(Q):
+        pin.framesForwardKinematics(model, data, q)
+        T = np.array(data.oMf[tip_id].homogeneous)
+        if base_id is not None:
+            T = invert_transform(np.array(data.oMf[base_id].homogeneous)) @ T
+        U[k] = T
+    D = robot.fk_many(Q, check_limits=False)
+    # Relative motions about configuration 0: U_k U_0⁻¹ = A (D_k D_0⁻¹) A⁻¹.
+    dU = U[1:] @ invert_transform(U[0])
+    dD = D[1:] @ invert_transform(D[0])
+    ru, rd = rotvec_from_matrix(dU[:, :3, :3]), rotvec_from_matrix(dD[:, :3, :3])
+    good = (np.linalg.norm(rd, axis=1) > 0.1) & (np.linalg.norm(rd, axis=1) < np.pi - 0.1)
+    if good.sum() < 2:
+        raise InputError(
+            "not enough distinct random configurations to estimate the frame offsets; raise n"
+        )
+    H = rd[good].T @ ru[good]
+    Us, _, Vt = np.linalg.svd(H)
+    S = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ Us.T))])
+    R_A = Vt.T @ S @ Us.T
+    Amat = np.concatenate([np.eye(3) - dU[k, :3, :3] for k in np.nonzero(good)[0]])
+    bvec = np.concatenate([dU[k, :3, 3] - R_A @ dD[k, :3, 3] for k in np.nonzero(good)[0]])
+    t_A = np.linalg.lstsq(Amat, bvec, rcond=None)[0]
+    A = make_transform(R_A, t_A)
+    B = average_transforms(invert_transform(D) @ invert_transform(A) @ U)
+    pos_mm, rot_deg = transform_distance(U, A @ D @ B)
+    return UrdfComparison(
+        urdf=str(up),
+        base_link=base_link if base_link is not None else model.frames[1].name,
+        tip_link=tip_link,
+        n_configurations=n,
+        T_urdfbase_base=A,
+        T_ee_tip=B,
+        max_position_error_m=float(np.max(pos_mm)) / 1000.0,
+        max_rotation_error_rad=float(np.deg2rad(np.max(rot_deg))),
+        joint_names=tuple(model.names[1:]),
+    )
