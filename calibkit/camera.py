@@ -273,20 +273,22 @@ class CameraModel:
             return self._undistort_fisheye(xyd).reshape(shape)
         xd_t, yd_t = xyd[:, 0], xyd[:, 1]
         x, y = xd_t.copy(), yd_t.copy()
-        converged = np.zeros(x.shape, dtype=bool)
+        active = np.nonzero(np.isfinite(x) & np.isfinite(y))[0]
         for _ in range(_NEWTON_ITERS):
-            xd, yd, j11, j12, j21, j22 = self._distort_with_jacobian(x, y)
-            ex, ey = xd - xd_t, yd - yd_t
+            if active.size == 0:
+                break
+            xa, ya = x[active], y[active]
+            xd, yd, j11, j12, j21, j22 = self._distort_with_jacobian(xa, ya)
+            ex, ey = xd - xd_t[active], yd - yd_t[active]
             det = j11 * j22 - j12 * j21
             safe = np.abs(det) > 1e-300
             det = np.where(safe, det, 1.0)
-            dx = (j22 * ex - j12 * ey) / det
-            dy = (-j21 * ex + j11 * ey) / det
-            x = x - np.where(safe, dx, 0.0)
-            y = y - np.where(safe, dy, 0.0)
-            converged = np.hypot(ex, ey) < _NEWTON_TOL * (1 + np.hypot(xd_t, yd_t))
-            if np.all(converged | ~np.isfinite(x)):
-                break
+            x[active] = xa - np.where(safe, (j22 * ex - j12 * ey) / det, 0.0)
+            y[active] = ya - np.where(safe, (-j21 * ex + j11 * ey) / det, 0.0)
+            done = (
+                np.hypot(ex, ey) < _NEWTON_TOL * (1 + np.hypot(xd_t[active], yd_t[active]))
+            ) | ~np.isfinite(x[active])
+            active = active[~done]
         xd, yd, *_ = self._distort_with_jacobian(x, y)
         resid = np.hypot(xd - xd_t, yd - yd_t)
         ok = np.isfinite(resid) & (resid < 1e-10) & (np.hypot(x, y) <= self.valid_radius_normalized)

@@ -47,3 +47,40 @@ def stage_kinematics(*, out_dir: Path, seed: int) -> str:
         f"RM65-B flange at zero joints {z_mm:.1f} mm above the base (published 850.5); "
         f"MD-H vs DH twin over 1000 poses: max {diff_m * 1e3:.1e} mm"
     )
+
+
+def stage_intrinsics(*, out_dir: Path, seed: int) -> str:
+    """Render 14 checkerboard views through a known 640x480 camera, calibrate from the
+    images, and compare with the truth (error in units of the reported 1σ)."""
+    from calibkit.camera import CameraModel, save_camera
+    from calibkit.detect import detect_images, list_images
+    from calibkit.intrinsics import calibrate
+    from calibkit.io import atomic_dir
+    from calibkit.report import intrinsics_report
+    from calibkit.synthetic import IntrinsicsPreset, make_intrinsics_dataset
+    from calibkit.targets import TargetSpec
+
+    truth_cam = CameraModel(
+        K=np.array([[612.0, 0.0, 321.4], [0.0, 611.2, 238.9], [0.0, 0.0, 1.0]]),
+        dist=np.array([-0.11, 0.07, 3e-4, -2e-4, -0.01]),
+        model="plumb_bob",
+        width=640,
+        height=480,
+        name="demo_rgbd",
+    )
+    spec = TargetSpec(type="checkerboard", name="checkerboard_9x6_25mm", inner_corners=(9, 6), square_size_m=0.025)
+    data = out_dir / "intrinsics_data"
+    with atomic_dir(data) as tmp:
+        make_intrinsics_dataset(tmp, spec, np.random.default_rng(seed), preset=IntrinsicsPreset(camera=truth_cam, n_views=14, distance_m=(0.3, 0.6)))
+    det = detect_images(list_images(data / "images"), spec)
+    assert det.image_size is not None
+    res = calibrate(det.views, det.image_size, camera_name="demo_rgbd")
+    save_camera(out_dir / "camera_calibrated.yaml", res.camera, extra=res.to_dict())
+    with atomic_dir(out_dir / "intrinsics_report") as tmp:
+        intrinsics_report(res, det, tmp)
+    errs = {k: (getattr(res.camera, k) - getattr(truth_cam, k)) / res.std[k] for k in ("fx", "fy", "cx", "cy")}
+    worst = max(errs, key=lambda k: abs(errs[k]))
+    return (
+        f"{len(res.per_view)} views, RMS {res.rms_px:.3f} px; fx error {res.camera.fx - truth_cam.fx:+.2f} px "
+        f"(1σ {res.std['fx']:.2f}); worst of fx/fy/cx/cy {worst} at {abs(errs[worst]):.1f}σ"
+    )

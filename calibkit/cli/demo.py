@@ -11,7 +11,7 @@ import click
 #: one that this version does not implement yet (with the issue that adds it).
 STAGES: list[tuple[str, str | None]] = [
     ("camera model (project / unproject round trip)", "calibkit.demo:stage_camera"),
-    ("intrinsics (Zhang calibration from rendered boards)", None),
+    ("intrinsics (Zhang calibration from rendered boards)", "calibkit.demo:stage_intrinsics"),
     ("kinematics (forward kinematics from a DH table)", "calibkit.demo:stage_kinematics"),
     ("hand-eye calibration", None),
     ("localisation of occluded objects", None),

@@ -31,10 +31,21 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "demo": ("calibkit.cli.demo", "demo", "Run the end-to-end demo on embedded synthetic data."),
     "fk": ("calibkit.cli.kinematics", "fk", "Forward kinematics: joint values -> T_base_ee."),
     "inspect": ("calibkit.cli.inspect", "inspect", "Pretty-print and check a calibkit file."),
+    "intrinsics": (
+        "calibkit.cli.intrinsics",
+        "intrinsics",
+        "Calibrate a camera (Zhang) from target images.",
+    ),
     "robot": (
         "calibkit.cli.kinematics",
         "robot",
         "Robot tables: list, show, convert DH/MD-H, check vs URDF.",
+    ),
+    "synth": ("calibkit.cli.intrinsics", "synth", "Synthetic data with known ground truth."),
+    "target": (
+        "calibkit.cli.intrinsics",
+        "target",
+        "Calibration targets: render printable boards, show specs.",
     ),
 }
 

@@ -1,0 +1,518 @@
+"""Target detection: images → observations (point ids, pixels, board points, quality).
+
+* Checkerboards: the classic ``findChessboardCorners`` + ``cornerSubPix`` first; when
+  it fails or its corners are noisy (third-difference lattice noise above
+  ``good_lattice_rms_px``), ``findChessboardCornersSB`` (accuracy mode) too, and the
+  less noisy result is kept. The
+  orientation is made canonical: corner 0 is the inner corner next to the black
+  outer square (boards whose inner-corner counts sum to an odd number are
+  unambiguous under 180°; for the others the corner nearest the image's top-left
+  is taken and the observation says so). A board partly out of frame is kept as
+  a partial lattice (``local_ids``: good for intrinsics, not for board poses); a
+  whole board of another size than the spec's is reported as such.
+* ChArUco: ``cv2.aruco.CharucoDetector`` (partial boards fine: ids + corners).
+* ArUco grid / single marker: ``cv2.aruco.ArucoDetector``; 4 corners per marker.
+
+Every image gets a sharpness figure, the edge width in pixels (≈ 2.5 σ of the
+blur); views above ``max_edge_width_px`` are rejected with that reason. Images
+that fail are listed with the reason, never silently dropped. Detection runs in
+parallel processes.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from calibkit.errors import InputError
+from calibkit.targets import TargetSpec
+
+__all__ = [
+    "DetectionFailure",
+    "DetectionResult",
+    "ViewObservation",
+    "detect_image",
+    "detect_images",
+    "list_images",
+]
+
+IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm")
+
+
+@dataclass(frozen=True, eq=False)
+class ViewObservation:
+    """The target points found in one image.
+
+    Attributes
+    ----------
+    ids : np.ndarray, shape (n,)
+        Point ids on the target (see :mod:`calibkit.targets`), or lattice-local ids
+        when ``local_ids`` is true.
+    image_points : np.ndarray, shape (n, 2)
+        Pixel coordinates (top-left pixel centre at (0, 0)).
+    object_points : np.ndarray, shape (n, 3)
+        The same points in the target frame, metres (a local lattice frame when
+        ``local_ids``).
+    """
+
+    name: str
+    ids: np.ndarray
+    image_points: np.ndarray
+    object_points: np.ndarray
+    image_size: tuple[int, int]
+    method: str
+    path: str = ""
+    edge_width_px: float | None = None
+    lattice_rms_px: float | None = None
+    local_ids: bool = False
+    notes: tuple[str, ...] = ()
+
+    @property
+    def n_points(self) -> int:
+        return int(self.ids.size)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "path": self.path,
+            "method": self.method,
+            "image_size": list(self.image_size),
+            "n_points": self.n_points,
+            "edge_width_px": self.edge_width_px,
+            "lattice_rms_px": self.lattice_rms_px,
+            "local_ids": self.local_ids,
+            "notes": list(self.notes),
+        }
+
+
+@dataclass(frozen=True)
+class DetectionFailure:
+    """An image that gave no usable observation, and why."""
+
+    name: str
+    path: str
+    reason: str
+
+
+@dataclass
+class DetectionResult:
+    """Observations of a set of images."""
+
+    target: TargetSpec
+    views: list[ViewObservation] = field(default_factory=list)
+    failures: list[DetectionFailure] = field(default_factory=list)
+
+    @property
+    def image_size(self) -> tuple[int, int] | None:
+        return self.views[0].image_size if self.views else None
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def list_images(spec: str | os.PathLike[str]) -> list[Path]:
+    """Image files from a folder (sorted) or a glob pattern; raises when none match."""
+    s = str(spec)
+    p = Path(s)
+    if p.is_dir():
+        files = sorted(
+            f for f in p.iterdir() if f.suffix.lower() in IMAGE_EXTENSIONS and f.is_file()
+        )
+        if not files:
+            raise InputError(f"{p}: no images found (looked for {' '.join(IMAGE_EXTENSIONS)})")
+        return files
+    if any(ch in s for ch in "*?["):
+        files = sorted(Path(f) for f in glob.glob(s) if Path(f).suffix.lower() in IMAGE_EXTENSIONS)
+        if not files:
+            raise InputError(f"no images match {s!r}")
+        return files
+    if p.is_file():
+        return [p]
+    raise InputError(f"{s}: no such folder, file or glob pattern")
+
+
+def edge_width_px(gray: np.ndarray, points: np.ndarray) -> float:
+    """Edge width (pixels) in the region of ``points``: contrast / steepest gradient.
+
+    For a step edge blurred by a Gaussian of σ pixels this is σ·√(2π) ≈ 2.5 σ; a
+    sharp edge gives about 1–1.5.
+    """
+    import cv2
+
+    x0, y0 = np.floor(points.min(axis=0)).astype(int) - 5
+    x1, y1 = np.ceil(points.max(axis=0)).astype(int) + 6
+    h, w = gray.shape
+    roi = gray[max(0, y0) : min(h, y1), max(0, x0) : min(w, x1)].astype(np.float32)
+    if roi.size < 25:
+        return float("nan")
+    gx = cv2.Sobel(roi, cv2.CV_32F, 1, 0, ksize=3) / 8.0
+    gy = cv2.Sobel(roi, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+    g = np.hypot(gx, gy)
+    contrast = float(np.percentile(roi, 95) - np.percentile(roi, 5))
+    steep = float(np.percentile(g, 99.5))
+    if steep <= 0 or contrast <= 0:
+        return float("inf")
+    return contrast / steep
+
+
+def _homography(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Normalised DLT homography ``dst ~ H src`` (n >= 4 points, (n, 2) each)."""
+    from calibkit.intrinsics import homography_dlt
+
+    return homography_dlt(src, dst)
+
+
+def lattice_rms_px(grid: np.ndarray, image_points: np.ndarray) -> float:
+    """Corner noise (px, per coordinate) estimated from third differences along the
+    lattice rows and columns.
+
+    ``p[i] - 3 p[i+1] + 3 p[i+2] - p[i+3]`` cancels any locally quadratic warp
+    (perspective and lens distortion are smooth at the scale of a few squares),
+    leaving noise of variance 20 σ² per coordinate; the median makes the estimate
+    robust to a few bad corners (those are left to the calibration's outlier
+    rejection). Used to pick between detectors and to reject inconsistent
+    partial lattices. ``grid`` holds integer lattice
+    coordinates (n, 2) of ``image_points`` (n, 2).
+    """
+    g = np.asarray(grid).astype(int)
+    g = g - g.min(axis=0)
+    nc, nr = g.max(axis=0) + 1
+    L = np.full((nr, nc, 2), np.nan)
+    L[g[:, 1], g[:, 0]] = image_points
+    d = []
+    for A in (L, L.transpose(1, 0, 2)):
+        if A.shape[1] >= 4:
+            t = A[:, :-3] - 3 * A[:, 1:-2] + 3 * A[:, 2:-1] - A[:, 3:]
+            d.append(t.reshape(-1, 2))
+    if not d:
+        return float("nan")
+    D = np.concatenate(d)
+    D = D[np.isfinite(D).all(axis=1)]
+    if len(D) == 0:
+        return float("nan")
+    # Robust: |D|² / (20 σ²) is χ² with 2 dof, median 2 ln 2; a few bad corners do not dominate.
+    return float(np.sqrt(np.median(np.sum(D**2, axis=1)) / (20.0 * 2 * np.log(2))))
+
+
+def _sample(gray: np.ndarray, H: np.ndarray, gx: float, gy: float) -> float:
+    p = H @ np.array([gx, gy, 1.0])
+    u, v = p[:2] / p[2]
+    h, w = gray.shape
+    ui, vi = round(u), round(v)
+    if not (1 <= ui < w - 1 and 1 <= vi < h - 1):
+        return float("nan")
+    return float(gray[vi - 1 : vi + 2, ui - 1 : ui + 2].mean())
+
+
+# --------------------------------------------------------------------------- per-image detection
+
+
+@dataclass(frozen=True)
+class DetectOptions:
+    max_edge_width_px: float = 6.0
+    detector: str = "auto"  # checkerboards: auto (classic, SB when needed) | classic | sb
+    subpix_criteria: tuple[int, float] = (50, 1e-3)  # cornerSubPix max iterations, epsilon (px)
+    # ArUco marker corners: subpix is ~2x more accurate than the contour corners on rendered
+    # boards (0.31 vs 0.72 px RMS); "none" reproduces OpenCV's default detector output.
+    marker_refinement: str = "subpix"
+    good_lattice_rms_px: float = (
+        0.1  # classic corners fitting the lattice this well skip the SB detector
+    )
+    min_partial_corners: int = 20
+    partial_border_px: float = 10.0
+    max_partial_lattice_rms_px: float = 0.3
+    allow_partial: bool = True
+    subpix_window: int = 0  # 0 = from the board's apparent square size
+
+
+def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tuple[Any, ...] | str:
+    import cv2
+
+    assert spec.inner_corners and spec.square_size_m
+    cols, rows = spec.inner_corners
+    grid = (
+        np.stack(np.meshgrid(np.arange(cols), np.arange(rows)), axis=-1)
+        .reshape(-1, 2)
+        .astype(float)
+    )
+    candidates = []
+    if opts.detector not in ("auto", "classic", "sb"):
+        raise InputError(f"unknown detector {opts.detector!r}; use auto, classic or sb")
+    ok = False
+    if opts.detector in ("auto", "classic"):
+        ok, c = cv2.findChessboardCorners(
+            gray, (cols, rows), flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+        )
+    if ok:
+        c = c.reshape(-1, 2)
+        # Sub-pixel window: about a third of the smallest corner spacing, 3..11 px.
+        d = np.linalg.norm(np.diff(c.reshape(rows, cols, 2), axis=1), axis=-1).min()
+        win = opts.subpix_window or int(np.clip(d / 3, 3, 11))
+        crit = (
+            cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT,
+            int(opts.subpix_criteria[0]),
+            float(opts.subpix_criteria[1]),
+        )
+        c = cv2.cornerSubPix(
+            gray, c.reshape(-1, 1, 2).astype(np.float32), (win, win), (-1, -1), crit
+        )
+        candidates.append(("checkerboard_classic", c.reshape(-1, 2).astype(float)))
+    # The sector-based detector is slower; run it when the classic one failed or fits the lattice poorly.
+    if opts.detector == "sb" or (
+        opts.detector == "auto"
+        and (not candidates or lattice_rms_px(grid, candidates[0][1]) > opts.good_lattice_rms_px)
+    ):
+        ok, c = cv2.findChessboardCornersSB(
+            gray,
+            (cols, rows),
+            flags=cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY | cv2.CALIB_CB_NORMALIZE_IMAGE,
+        )
+        if ok:
+            candidates.append(("checkerboard_sb", c.reshape(-1, 2).astype(float)))
+    if candidates:
+        scored = []
+        for method, pts in candidates:
+            # Both detectors may order the corners differently; compare each against the grid as given.
+            scored.append((lattice_rms_px(grid, pts), method, pts))
+        scored.sort(key=lambda s: s[0])
+        rms, method, pts = scored[0]
+        notes: list[str] = []
+        H = _homography(grid, pts)
+        outer = _sample(gray, H, -0.5, -0.5)
+        beside = _sample(gray, H, 0.5, -0.5)
+        if (cols + rows) % 2 == 1 and np.isfinite(outer) and np.isfinite(beside):
+            if outer > beside:  # the black outer square is at the other end: reverse
+                pts = pts[::-1].copy()
+        else:
+            if (pts[0] - pts[-1]).sum() > 0:
+                pts = pts[::-1].copy()
+            notes.append(
+                "board is symmetric under 180° rotation: orientation taken from the image (corner 0 nearest the top-left)"
+            )
+        ids = np.arange(cols * rows)
+        return pts, ids, spec.object_points(ids), method, rms, False, tuple(notes)
+    if not opts.allow_partial or opts.detector == "classic":
+        return "checkerboard not found"
+    ok, c, meta = cv2.findChessboardCornersSBWithMeta(
+        gray,
+        (min(4, cols), min(3, rows)),
+        flags=cv2.CALIB_CB_EXHAUSTIVE
+        | cv2.CALIB_CB_ACCURACY
+        | cv2.CALIB_CB_LARGER
+        | cv2.CALIB_CB_NORMALIZE_IMAGE,
+    )
+    if not ok or c is None:
+        return "checkerboard not found (not even a partial lattice of 4x3 corners)"
+    pts = c.reshape(-1, 2).astype(float)
+    nr, nc = meta.shape
+    if nr * nc != len(pts) or max(nr, nc) > max(cols, rows) or min(nr, nc) > min(cols, rows):
+        return f"partial checkerboard lattice {nc}x{nr} does not fit the {cols}x{rows} board in the spec"
+    lg = np.stack(np.meshgrid(np.arange(nc), np.arange(nr)), axis=-1).reshape(-1, 2).astype(float)
+    # A lattice whose next ring of corners would still fall well inside the image is a
+    # whole board: then the board does not have the size the spec says.
+    H = _homography(lg, pts)
+    ring = np.array(
+        [[c, r] for c in range(-1, nc + 1) for r in (-1, nr)]
+        + [[c, r] for c in (-1, nc) for r in range(nr)],
+        float,
+    )
+    pr = np.c_[ring, np.ones(len(ring))] @ H.T
+    pr = pr[:, :2] / pr[:, 2:3]
+    hh, ww = gray.shape
+    inside = (pr[:, 0] > 15) & (pr[:, 0] < ww - 16) & (pr[:, 1] > 15) & (pr[:, 1] < hh - 16)
+    if np.all(inside) and (nc, nr) != (cols, rows):
+        return f"the board in view has {max(nc, nr)}x{min(nc, nr)} inner corners, the spec says {cols}x{rows}"
+    ew = edge_width_px(gray, pts)
+    if ew > opts.max_edge_width_px:
+        return f"blurred: edge width {ew:.1f} px > {opts.max_edge_width_px:g} px (defocus or motion blur); only a partial lattice found"
+    # Corners whose sub-pixel window is cut by the image border are unreliable.
+    h, w = gray.shape
+    b = opts.partial_border_px
+    keep = (pts[:, 0] >= b) & (pts[:, 0] <= w - 1 - b) & (pts[:, 1] >= b) & (pts[:, 1] <= h - 1 - b)
+    pts, lg = pts[keep], lg[keep]
+    if len(pts) < opts.min_partial_corners:
+        return f"checkerboard not found (only a partial lattice of {int(keep.sum())} corners away from the border; need {opts.min_partial_corners})"
+    rms = lattice_rms_px(lg, pts)
+    if not rms <= opts.max_partial_lattice_rms_px:
+        return (
+            f"partial checkerboard lattice {nc}x{nr} is inconsistent (lattice noise {rms:.2f} px)"
+        )
+    obj = np.column_stack([lg * spec.square_size_m, np.zeros(len(lg))])
+    note = f"partial board: {nc}x{nr} of {cols}x{rows} corners, lattice-local ids"
+    return pts, np.arange(len(pts)), obj, "checkerboard_sb_partial", rms, True, (note,)
+
+
+def _charuco(gray: np.ndarray, spec: TargetSpec) -> tuple[Any, ...] | str:
+    import cv2
+
+    board = spec.cv_board()
+    det = cv2.aruco.CharucoDetector(board)
+    corners, ids, _mcorners, mids = det.detectBoard(gray)
+    n_markers = 0 if mids is None else len(mids)
+    if ids is None or len(ids) < 6:
+        n = 0 if ids is None else len(ids)
+        return (
+            f"ChArUco board not found ({n_markers} markers, {n} corners; need at least 6 corners)"
+        )
+    ids = ids.reshape(-1).astype(int)
+    if board.checkCharucoCornersCollinear(ids.reshape(-1, 1).astype(np.int32)):
+        return f"ChArUco corners are collinear ({len(ids)} corners on one line)"
+    pts = corners.reshape(-1, 2).astype(float)
+    return pts, ids, spec.object_points(ids), "charuco", None, False, ()
+
+
+def _aruco(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tuple[Any, ...] | str:
+    import cv2
+
+    params = cv2.aruco.DetectorParameters()
+    methods = {
+        "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
+        "none": cv2.aruco.CORNER_REFINE_NONE,
+        "contour": cv2.aruco.CORNER_REFINE_CONTOUR,
+    }
+    if opts.marker_refinement not in methods:
+        raise InputError(
+            f"unknown marker refinement {opts.marker_refinement!r}; use {', '.join(methods)}"
+        )
+    params.cornerRefinementMethod = methods[opts.marker_refinement]
+    det = cv2.aruco.ArucoDetector(spec.aruco_dictionary(), params)
+    corners, mids, _ = det.detectMarkers(gray)
+    if mids is None or len(mids) == 0:
+        return "no ArUco markers found"
+    valid = set(int(i) // 4 for i in spec.point_ids())
+    keep = [
+        (int(m), c.reshape(4, 2))
+        for m, c in zip(mids.reshape(-1), corners, strict=True)
+        if int(m) in valid
+    ]
+    if not keep:
+        return (
+            f"markers {sorted(int(m) for m in mids.reshape(-1))} found, none belongs to the target"
+        )
+    ids = np.concatenate([4 * m + np.arange(4) for m, _ in keep])
+    pts = np.concatenate([c for _, c in keep]).astype(float)
+    method = "aruco_marker" if spec.type == "aruco_marker" else "aruco_grid"
+    return pts, ids, spec.object_points(ids), method, None, False, ()
+
+
+def detect_image(
+    path: str | os.PathLike[str], spec: TargetSpec, *, options: DetectOptions | None = None
+) -> ViewObservation | DetectionFailure:
+    """Detect ``spec`` in one image file; never raises for a bad image (returns a failure)."""
+    import cv2
+
+    opts = options or DetectOptions()
+    p = Path(path)
+    name = p.stem
+    try:
+        gray = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
+    except cv2.error:
+        gray = None
+    if gray is None or gray.size == 0:
+        return DetectionFailure(
+            name, str(p), "cannot read image (missing, corrupt or not an image)"
+        )
+    if spec.type == "checkerboard":
+        res = _checkerboard(gray, spec, opts)
+    elif spec.type == "charuco":
+        res = _charuco(gray, spec)
+    else:
+        res = _aruco(gray, spec, opts)
+    if isinstance(res, str):
+        return DetectionFailure(name, str(p), res)
+    pts, ids, obj, method, rms, local, notes = res
+    ew = edge_width_px(gray, pts)
+    if np.isfinite(ew) and ew > opts.max_edge_width_px:
+        return DetectionFailure(
+            name,
+            str(p),
+            f"blurred: edge width {ew:.1f} px > {opts.max_edge_width_px:g} px (defocus or motion blur)",
+        )
+    h, w = gray.shape
+    return ViewObservation(
+        name=name,
+        ids=np.asarray(ids, dtype=int),
+        image_points=np.asarray(pts, dtype=float),
+        object_points=np.asarray(obj, dtype=float),
+        image_size=(int(w), int(h)),
+        method=method,
+        path=str(p),
+        edge_width_px=float(ew),
+        lattice_rms_px=None if rms is None else float(rms),
+        local_ids=bool(local),
+        notes=tuple(notes),
+    )
+
+
+def _detect_worker(
+    args: tuple[str, dict[str, Any], str, DetectOptions],
+) -> ViewObservation | DetectionFailure:
+    path, spec_dict, base_dir, opts = args
+    return detect_image(path, TargetSpec.from_dict(spec_dict, base_dir=base_dir), options=opts)
+
+
+def detect_images(
+    images: Sequence[str | os.PathLike[str]],
+    spec: TargetSpec,
+    *,
+    options: DetectOptions | None = None,
+    n_jobs: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> DetectionResult:
+    """Detect the target in every image, in parallel processes.
+
+    Parameters
+    ----------
+    n_jobs : int, optional
+        Worker processes (default: CPU count; 1 runs inline).
+    progress : callable, optional
+        Called with 1 after each image.
+
+    Images whose size differs from the first readable image are failures.
+    """
+    opts = options or DetectOptions()
+    paths = [str(p) for p in images]
+    if not paths:
+        raise InputError("no images given")
+    n_jobs = n_jobs or os.cpu_count() or 1
+    results: list[ViewObservation | DetectionFailure]
+    if n_jobs <= 1 or len(paths) <= 2:
+        results = []
+        for p in paths:
+            results.append(detect_image(p, spec, options=opts))
+            if progress:
+                progress(1)
+    else:
+        args = [(p, spec.to_dict(), spec.source_dir, opts) for p in paths]
+        results = []
+        with ProcessPoolExecutor(max_workers=min(n_jobs, len(paths))) as ex:
+            for r in ex.map(_detect_worker, args, chunksize=max(1, len(paths) // (4 * n_jobs))):
+                results.append(r)
+                if progress:
+                    progress(1)
+    out = DetectionResult(target=spec)
+    size: tuple[int, int] | None = None
+    for r in results:
+        if isinstance(r, DetectionFailure):
+            out.failures.append(r)
+            continue
+        if size is None:
+            size = r.image_size
+        if r.image_size != size:
+            out.failures.append(
+                DetectionFailure(
+                    r.name,
+                    r.path,
+                    f"image size {r.image_size[0]}x{r.image_size[1]} differs from the first image's {size[0]}x{size[1]}",
+                )
+            )
+            continue
+        out.views.append(r)
+    return out

@@ -1,0 +1,1003 @@
+"""Intrinsic calibration (Zhang): closed-form initialisation, robust refinement with exact
+derivatives, outlier rejection, uncertainty, coverage and cross-validation.
+
+1. Homographies per view (normalised DLT), Zhang's closed form for K from the
+   absolute-conic constraints (zero skew imposed), extrinsics from each H.
+2. Levenberg–Marquardt on the reprojection error of every corner over the
+   intrinsics and all board poses. Residuals and their Jacobians come from a
+   casadi expression graph (exact derivatives); a Huber loss (IRLS) limits the pull
+   of bad corners.
+3. Iterative rejection: corners whose residual exceeds ``corner_threshold_sigma``
+   times the robust noise estimate (Rayleigh median; never below
+   ``corner_threshold_floor_px``), and whole views whose RMS
+   exceeds ``view_threshold_ratio`` times the median view RMS, until nothing changes.
+4. Covariance ``σ̂² (JᵀJ)⁻¹`` at the optimum (σ̂² = SSR / dof); 1σ of every
+   parameter; projection uncertainty over the image; k-fold cross-validation of
+   the focal length; coverage grid and view-tilt checks; a model check (would k3,
+   or dropping it, change the fit?).
+
+``calibrate_opencv`` runs ``cv2.calibrateCamera`` on the same observations: the
+cross-check the tests compare against.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from calibkit.camera import CameraModel
+from calibkit.detect import ViewObservation
+from calibkit.errors import ConvergenceError, DegenerateError, InputError
+from calibkit.geometry import matrix_from_rotvec, nearest_rotation, rotvec_from_matrix
+
+__all__ = [
+    "CalibrationOptions",
+    "IntrinsicsResult",
+    "calibrate",
+    "calibrate_opencv",
+    "homography_dlt",
+    "zhang_initial",
+]
+
+log = logging.getLogger(__name__)
+
+MODEL_PARAMS = {
+    "plumb_bob": ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"],
+    "rational": ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"],
+    "fisheye": ["fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4"],
+}
+
+
+# --------------------------------------------------------------------------- closed form
+
+
+def homography_dlt(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Normalised DLT homography ``dst ~ H @ [src, 1]`` from (n, 2) point pairs, n >= 4."""
+    src = np.asarray(src, float)
+    dst = np.asarray(dst, float)
+    if len(src) < 4:
+        raise DegenerateError(f"a homography needs at least 4 points, got {len(src)}")
+
+    def norm(p: np.ndarray) -> np.ndarray:
+        c = p.mean(axis=0)
+        s = np.sqrt(2) / (np.mean(np.linalg.norm(p - c, axis=1)) or 1.0)
+        return np.array([[s, 0, -s * c[0]], [0, s, -s * c[1]], [0, 0, 1]])
+
+    Ts, Td = norm(src), norm(dst)
+    a = np.c_[src, np.ones(len(src))] @ Ts.T
+    b = np.c_[dst, np.ones(len(dst))] @ Td.T
+    n = len(a)
+    A = np.zeros((2 * n, 9))
+    A[0::2, 0:3] = a
+    A[0::2, 6:9] = -b[:, 0:1] * a
+    A[1::2, 3:6] = a
+    A[1::2, 6:9] = -b[:, 1:2] * a
+    _, s, Vt = np.linalg.svd(A)
+    if s[-2] < 1e-12 * s[0]:
+        raise DegenerateError("points are collinear: no homography")
+    Hn = Vt[-1].reshape(3, 3)
+    H = np.linalg.inv(Td) @ Hn @ Ts
+    return H / H[2, 2]
+
+
+def _pose_from_homography(K: np.ndarray, H: np.ndarray) -> np.ndarray:
+    Ki = np.linalg.inv(K)
+    h1, h2, h3 = (Ki @ H).T
+    lam = 1.0 / np.linalg.norm(h1)
+    if (lam * h3)[2] < 0:
+        lam = -lam
+    r1, r2 = lam * h1, lam * h2
+    R = nearest_rotation(np.column_stack([r1, r2, np.cross(r1, r2)]))
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = lam * h3
+    return T
+
+
+def _focal_only(Hs: Sequence[np.ndarray]) -> np.ndarray | None:
+    """Camera matrix with centred principal point and fx = fy from homographies in
+    centred, normalised pixel coordinates: h1ᵀ ω h2 = 0 and h1ᵀ ω h1 = h2ᵀ ω h2 with
+    ω = diag(1, 1, f²) give linear equations in 1/f². None when they have no positive solution."""
+    A, b = [], []
+    for H in Hs:
+        h1, h2 = H[:, 0], H[:, 1]
+        # (h1x h2x + h1y h2y) + f² h1z h2z = 0  →  (h1x h2x + h1y h2y) w + h1z h2z = 0, w = 1/f²
+        A.append(h1[0] * h2[0] + h1[1] * h2[1])
+        b.append(-h1[2] * h2[2])
+        A.append(h1[0] ** 2 + h1[1] ** 2 - h2[0] ** 2 - h2[1] ** 2)
+        b.append(-(h1[2] ** 2 - h2[2] ** 2))
+    a, bb = np.array(A), np.array(b)
+    w = float(a @ bb / (a @ a)) if a @ a > 0 else 0.0
+    if not w > 0:
+        return None
+    f = 1.0 / np.sqrt(w)
+    return np.array([[f, 0, 0], [0, f, 0], [0, 0, 1.0]])
+
+
+def zhang_initial(
+    views: Sequence[ViewObservation], image_size: tuple[int, int]
+) -> tuple[list[tuple[np.ndarray, list[np.ndarray]]], list[float]]:
+    """Closed-form starting points: Zhang's camera matrix (zero skew) and, as a second
+    candidate, a centred principal point with one focal length fitted to the same
+    homographies (robust when few or similar views make Zhang's estimate wander).
+
+    Returns
+    -------
+    candidates : list of (K (3, 3), list of ``T_cam_target``), Zhang's first when plausible.
+    tilts_deg : angle between each board normal and the optical axis (from a nominal
+        camera, before solving).
+
+    Raises
+    ------
+    DegenerateError
+        Fewer than 3 views, or all boards nearly parallel to the image plane.
+    """
+    if len(views) < 3:
+        raise DegenerateError(
+            f"Zhang calibration needs at least 3 views with the board, got {len(views)}; record more views"
+        )
+    w, h = image_size
+    # Work in normalised pixels for conditioning.
+    s = 2.0 / (w + h)
+    N = np.array([[s, 0, -s * (w - 1) / 2], [0, s, -s * (h - 1) / 2], [0, 0, 1]])
+    K_nominal = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1]])  # f ≈ (w+h)/2 px, centred
+    Hs, tilts = [], []
+    for v in views:
+        H = N @ homography_dlt(v.object_points[:, :2], v.image_points)
+        Hs.append(H)
+        T = _pose_from_homography(K_nominal, H)
+        tilts.append(float(np.degrees(np.arccos(np.clip(abs(T[2, 2]), 0, 1)))))
+    if max(tilts) < 3.0:
+        raise DegenerateError(
+            f"the boards are nearly parallel to the image plane in all {len(views)} views (largest tilt {max(tilts):.1f}°): "
+            "focal length cannot be separated from distance; tilt the board 20–45° about both of its axes in different views"
+        )
+
+    def vij(H: np.ndarray, i: int, j: int) -> np.ndarray:
+        hi, hj = H[:, i], H[:, j]
+        return np.array(
+            [
+                hi[0] * hj[0],
+                hi[0] * hj[1] + hi[1] * hj[0],
+                hi[1] * hj[1],
+                hi[2] * hj[0] + hi[0] * hj[2],
+                hi[2] * hj[1] + hi[1] * hj[2],
+                hi[2] * hj[2],
+            ]
+        )
+
+    rows = []
+    for H in Hs:
+        rows.append(vij(H, 0, 1))
+        rows.append(vij(H, 0, 0) - vij(H, 1, 1))
+    rows.append(np.array([0.0, 1.0, 0, 0, 0, 0]) * 10.0)  # zero skew
+    _, sv, Vt = np.linalg.svd(np.array(rows))
+    b = Vt[-1]
+    B11, B12, B22, B13, B23, B33 = b
+    den = B11 * B22 - B12**2
+    ok = abs(den) > 1e-15 and B11 != 0
+    if ok:
+        v0 = (B12 * B13 - B11 * B23) / den
+        lam = B33 - (B13**2 + v0 * (B12 * B13 - B11 * B23)) / B11
+        ok = lam / B11 > 0 and lam * B11 / den > 0
+    ok = ok and sv[-2] > 1e-9 * sv[0]
+    Kns = []
+    if ok:
+        alpha = np.sqrt(lam / B11)
+        beta = np.sqrt(lam * B11 / den)
+        u0 = -B13 * alpha**2 / lam
+        # A closed form distorted by a strong lens, or from few views, can be far off;
+        # keep it only if plausible (square-ish pixels, principal point near the centre).
+        if 0.7 < beta / alpha < 1.4 and abs(u0) < 0.3 and abs(v0) < 0.3:
+            Kns.append(np.array([[alpha, 0, u0], [0, beta, v0], [0, 0, 1.0]]))
+    Kf = _focal_only(Hs)
+    if Kf is not None:
+        Kns.append(Kf)
+    if not Kns:
+        if max(tilts) < 10.0:
+            raise DegenerateError(
+                f"the boards are nearly parallel to the image plane in all {len(views)} views (largest tilt "
+                f"{max(tilts):.1f}°): focal length cannot be separated from distance; tilt the board 20–45° "
+                "about both of its axes in different views"
+            )
+        # Strong distortion bends the homographies too much for the closed forms: start from
+        # a few nominal focal lengths (centred principal point) and let the refinement choose.
+        Kns = [np.diag([f, f, 1.0]) for f in (0.5, 0.8, 1.2, 2.0)]
+    out = []
+    for Kn in Kns:
+        K = np.linalg.inv(N) @ Kn
+        K /= K[2, 2]
+        K[0, 1] = 0.0
+        out.append((K, [_pose_from_homography(Kn, H) for H in Hs]))
+    return out, tilts
+
+
+# --------------------------------------------------------------------------- casadi residuals
+
+
+class _Projector:
+    """Casadi expression of the projection of one board point, with exact Jacobians."""
+
+    _cache: ClassVar[dict[str, Any]] = {}
+
+    def __init__(self, model: str) -> None:
+        self.model = model
+        if model not in self._cache:
+            self._cache[model] = self._build(model)
+        self.fn = self._cache[model]
+        self._mapped: dict[int, Any] = {}
+
+    @staticmethod
+    def _build(model: str) -> Any:
+        import casadi as ca
+
+        nk = len(MODEL_PARAMS[model])
+        k = ca.SX.sym("k", nk)
+        pose = ca.SX.sym("pose", 6)
+        X = ca.SX.sym("X", 3)
+        r = pose[0:3]
+        th2 = ca.dot(r, r)
+        th = ca.sqrt(th2 + 1e-24)
+        Kx = ca.vertcat(
+            ca.horzcat(0, -r[2], r[1]), ca.horzcat(r[2], 0, -r[0]), ca.horzcat(-r[1], r[0], 0)
+        )
+        R = ca.SX.eye(3) + (ca.sin(th) / th) * Kx + ((1 - ca.cos(th)) / (th2 + 1e-24)) * (Kx @ Kx)
+        Xc = R @ X + pose[3:6]
+        x, y = Xc[0] / Xc[2], Xc[1] / Xc[2]
+        fx, fy, cx, cy = k[0], k[1], k[2], k[3]
+        if model == "fisheye":
+            rr = ca.sqrt(x * x + y * y + 1e-24)
+            t = ca.atan(rr)
+            t2 = t * t
+            td = t * (1 + t2 * (k[4] + t2 * (k[5] + t2 * (k[6] + t2 * k[7]))))
+            xd, yd = x * td / rr, y * td / rr
+        else:
+            k1, k2, p1, p2, k3 = k[4], k[5], k[6], k[7], k[8]
+            r2 = x * x + y * y
+            num = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+            if model == "rational":
+                den = 1 + r2 * (k[9] + r2 * (k[10] + r2 * k[11]))
+                rad = num / den
+            else:
+                rad = num
+            xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+            yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        uv = ca.vertcat(fx * xd + cx, fy * yd + cy)
+        return ca.Function("proj", [k, pose, X], [uv, ca.jacobian(uv, k), ca.jacobian(uv, pose)])
+
+    def __call__(
+        self, k: np.ndarray, poses: np.ndarray, X: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-point projections (n, 2), d/dk (n, 2, nk), d/dpose (n, 2, 6); poses (n, 6), X (n, 3)."""
+        n = X.shape[0]
+        if n not in self._mapped:
+            self._mapped[n] = self.fn.map(n, "serial")
+        uv, Jk, Jp = self._mapped[n](k, poses.T, X.T)
+        nk = k.size
+        uv = np.asarray(uv).T
+        Jk = np.asarray(Jk).reshape(2, n, nk).transpose(1, 0, 2)
+        Jp = np.asarray(Jp).reshape(2, n, 6).transpose(1, 0, 2)
+        return uv, Jk, Jp
+
+
+# --------------------------------------------------------------------------- options and result
+
+
+@dataclass(frozen=True)
+class CalibrationOptions:
+    """What to estimate and how robustly.
+
+    ``fix_k3`` / ``zero_tangential`` / ``fix_aspect`` (fx = fy) /
+    ``fix_principal_point`` hold those parameters at their initial value (0 for
+    distortion, the closed-form estimate for the principal point).
+    """
+
+    model: str = "plumb_bob"
+    fix_k3: bool = False
+    zero_tangential: bool = False
+    fix_aspect: bool = False
+    fix_principal_point: bool = False
+    huber_px: float = 1.0
+    corner_threshold_sigma: float = 5.0
+    corner_threshold_floor_px: float = 0.5
+    view_threshold_ratio: float = 3.0
+    view_threshold_floor_px: float = 0.5
+    max_view_outlier_fraction: float = 0.3
+    min_points_per_view: int = 6
+    max_rejection_rounds: int = 6
+    max_iterations: int = 100
+    cross_validation_folds: int = 5
+    coverage_grid: tuple[int, int] = (8, 6)
+    model_check: bool = True
+
+
+@dataclass
+class IntrinsicsResult:
+    """Everything a calibration produced; ``to_dict`` gives the calibkit camera YAML keys."""
+
+    camera: CameraModel
+    rms_px: float
+    sigma_px: float
+    per_view: list[dict[str, Any]]
+    param_names: list[str]
+    params: np.ndarray
+    std: dict[str, float]
+    covariance: np.ndarray
+    T_cam_target: dict[str, np.ndarray]
+    rejected_views: list[dict[str, Any]] = field(default_factory=list)
+    rejected_corners: list[dict[str, Any]] = field(default_factory=list)
+    coverage: dict[str, Any] = field(default_factory=dict)
+    tilts_deg: dict[str, float] = field(default_factory=dict)
+    cross_validation: dict[str, Any] = field(default_factory=dict)
+    model_check: dict[str, Any] = field(default_factory=dict)
+    projection_uncertainty: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    n_points: int = 0
+    options: dict[str, Any] = field(default_factory=dict)
+    residuals: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """calibkit keys written after the ROS camera_info keys of the camera file."""
+        return {
+            "rms_px": self.rms_px,
+            "sigma_px": self.sigma_px,
+            "n_views": len(self.per_view),
+            "n_points": self.n_points,
+            "per_view_rms_px": {v["name"]: v["rms_px"] for v in self.per_view},
+            "std": dict(self.std),
+            "rejected_views": self.rejected_views,
+            "rejected_corners": {
+                "count": len(self.rejected_corners),
+                "corners": self.rejected_corners[:200],
+            },
+            "coverage": self.coverage,
+            "view_tilt_deg": self.tilts_deg,
+            "cross_validation": self.cross_validation,
+            "model_check": self.model_check,
+            "projection_uncertainty": {
+                k: v for k, v in self.projection_uncertainty.items() if k != "grid_px"
+            },
+            "warnings": self.warnings,
+            "options": self.options,
+        }
+
+
+# --------------------------------------------------------------------------- refinement
+
+
+@dataclass
+class _Problem:
+    model: str
+    k_full: np.ndarray  # initial/current full intrinsics vector
+    free: np.ndarray  # bool mask of free intrinsics (after ties)
+    tie_fy: bool
+    views: list[ViewObservation]
+    masks: list[np.ndarray]  # per view: inlier corners
+    aspect: float = 1.0  # fy / fx when tie_fy
+
+
+def _k_from_x(prob: _Problem, xk: np.ndarray) -> np.ndarray:
+    k = prob.k_full.copy()
+    k[prob.free] = xk
+    if prob.tie_fy:
+        k[1] = k[0] * prob.aspect
+    return k
+
+
+def _dk_dx(prob: _Problem) -> np.ndarray:
+    nk = prob.k_full.size
+    idx = np.nonzero(prob.free)[0]
+    P = np.zeros((nk, idx.size))
+    P[idx, np.arange(idx.size)] = 1.0
+    if prob.tie_fy:
+        P[1, int(np.nonzero(idx == 0)[0][0])] = prob.aspect
+    return P
+
+
+def _assemble(
+    proj: _Projector, prob: _Problem, xk: np.ndarray, poses: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Residuals (m,), Jacobian (m, n_free + 6 n_views), per-point view index, point index."""
+    k = _k_from_x(prob, xk)
+    X, P6, vid, pid = [], [], [], []
+    for i, (v, m) in enumerate(zip(prob.views, prob.masks, strict=True)):
+        sel = np.nonzero(m)[0]
+        X.append(v.object_points[sel])
+        P6.append(np.repeat(poses[i][None], sel.size, axis=0))
+        vid.append(np.full(sel.size, i))
+        pid.append(sel)
+    Xa, Pa, va, pa = np.concatenate(X), np.concatenate(P6), np.concatenate(vid), np.concatenate(pid)
+    uv, Jk, Jp = proj(k, Pa, Xa)
+    obs = np.concatenate([v.image_points[m] for v, m in zip(prob.views, prob.masks, strict=True)])
+    r = (uv - obs).reshape(-1)
+    n_pts = Xa.shape[0]
+    nkf = xk.size
+    J = np.zeros((2 * n_pts, nkf + 6 * len(prob.views)))
+    J[:, :nkf] = (Jk @ _dk_dx(prob)).reshape(2 * n_pts, nkf)
+    cols = nkf + 6 * va[:, None] + np.arange(6)[None, :]  # (n, 6)
+    rows = np.arange(2 * n_pts).reshape(n_pts, 2)
+    J[rows[:, :, None], np.repeat(cols[:, None, :], 2, axis=1)] = Jp
+    return r, J, va, pa
+
+
+def _lm(
+    proj: _Projector,
+    prob: _Problem,
+    xk: np.ndarray,
+    poses: np.ndarray,
+    *,
+    huber_px: float,
+    max_iter: int,
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Levenberg–Marquardt with Huber IRLS weights on each corner's 2D residual."""
+
+    def weights(r: np.ndarray) -> np.ndarray:
+        e = np.linalg.norm(r.reshape(-1, 2), axis=1)
+        w = np.where(e <= huber_px, 1.0, huber_px / np.maximum(e, 1e-300))
+        return np.repeat(w, 2)
+
+    def cost(r: np.ndarray) -> float:
+        e = np.linalg.norm(r.reshape(-1, 2), axis=1)
+        return float(np.sum(np.where(e <= huber_px, 0.5 * e**2, huber_px * (e - 0.5 * huber_px))))
+
+    nkf = xk.size
+    x = np.concatenate([xk, poses.reshape(-1)])
+    r, J, _, _ = _assemble(proj, prob, x[:nkf], x[nkf:].reshape(-1, 6))
+    c = cost(r)
+    lam = 1e-3
+    it = 0
+    while it < max_iter:
+        it += 1
+        w = weights(r)
+        JtW = J.T * w
+        A = JtW @ J
+        g = JtW @ r
+        D = np.diag(np.maximum(np.diag(A), 1e-12))
+        improved = False
+        for _ in range(12):
+            try:
+                step = -np.linalg.solve(A + lam * D, g)
+            except np.linalg.LinAlgError:
+                lam *= 10
+                continue
+            xn = x + step
+            rn, Jn, _, _ = _assemble(proj, prob, xn[:nkf], xn[nkf:].reshape(-1, 6))
+            cn = cost(rn)
+            if np.isfinite(cn) and cn <= c:
+                rel = (c - cn) / max(c, 1e-300)
+                x, r, J, c = xn, rn, Jn, cn
+                lam = max(lam / 3, 1e-12)
+                improved = True
+                break
+            lam *= 5
+        if not improved or rel < 1e-13 or np.linalg.norm(step) < 1e-12 * (1 + np.linalg.norm(x)):
+            break
+    if not np.isfinite(c):
+        raise ConvergenceError("intrinsics refinement diverged (non-finite reprojection error)")
+    return x[:nkf], x[nkf:].reshape(-1, 6), {"iterations": it, "cost": c}
+
+
+def _initial_k(model: str, K: np.ndarray) -> np.ndarray:
+    k = np.zeros(len(MODEL_PARAMS[model]))
+    k[:4] = [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]
+    return k
+
+
+def _free_mask(model: str, opts: CalibrationOptions, *, stage: int) -> np.ndarray:
+    names = MODEL_PARAMS[model]
+    free = np.ones(len(names), dtype=bool)
+    if opts.fix_aspect:
+        free[1] = False
+    if opts.fix_principal_point:
+        free[2:4] = False
+    if model != "fisheye":
+        if opts.zero_tangential:
+            free[6:8] = False
+        if opts.fix_k3:
+            free[8] = False
+        if stage == 1:  # first pass: k1, k2 only
+            free[6:] = False
+    elif stage == 1:
+        free[6:] = False
+    return free
+
+
+def _solve(
+    views: list[ViewObservation],
+    masks: list[np.ndarray],
+    model: str,
+    opts: CalibrationOptions,
+    k0: np.ndarray,
+    poses0: np.ndarray,
+    *,
+    two_stage: bool,
+) -> tuple[np.ndarray, np.ndarray, _Problem, dict[str, Any]]:
+    proj = _Projector(model)
+    k = k0.copy()
+    poses = poses0.copy()
+    info: dict[str, Any] = {}
+    for stage in (1, 2) if two_stage else (2,):
+        prob = _Problem(
+            model=model,
+            k_full=k.copy(),
+            free=_free_mask(model, opts, stage=stage),
+            tie_fy=opts.fix_aspect,
+            views=views,
+            masks=masks,
+            aspect=k[1] / k[0] if opts.fix_aspect else 1.0,
+        )
+        xk, poses, info = _lm(
+            proj, prob, k[prob.free], poses, huber_px=opts.huber_px, max_iter=opts.max_iterations
+        )
+        k = _k_from_x(prob, xk)
+    return k, poses, prob, info
+
+
+def _camera_from_k(
+    model: str, k: np.ndarray, size: tuple[int, int], name: str = "camera"
+) -> CameraModel:
+    K = np.array([[k[0], 0.0, k[2]], [0.0, k[1], k[3]], [0.0, 0.0, 1.0]])
+    return CameraModel(K=K, dist=k[4:], model=model, width=size[0], height=size[1], name=name)
+
+
+def _pose6(T: np.ndarray) -> np.ndarray:
+    return np.concatenate([rotvec_from_matrix(T[:3, :3]), T[:3, 3]])
+
+
+def _T(p6: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = matrix_from_rotvec(p6[:3])
+    T[:3, 3] = p6[3:]
+    return T
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def calibrate(
+    views: Sequence[ViewObservation],
+    image_size: tuple[int, int],
+    *,
+    options: CalibrationOptions | None = None,
+    camera_name: str = "camera",
+    progress: Callable[[str], None] | None = None,
+) -> IntrinsicsResult:
+    """Calibrate a camera from target observations.
+
+    Parameters
+    ----------
+    views : sequence of ViewObservation
+        One per image (at least 3 with enough non-collinear points).
+    image_size : (width, height)
+        Pixels.
+
+    Raises
+    ------
+    DegenerateError
+        Too few usable views, all boards frontal, or too many rejections.
+    """
+    opts = options or CalibrationOptions()
+    if opts.model not in MODEL_PARAMS:
+        raise InputError(f"unknown model {opts.model!r}; use plumb_bob, rational or fisheye")
+    say = progress or (lambda s: None)
+    usable = [v for v in views if v.n_points >= max(opts.min_points_per_view, 4)]
+    rejected_views: list[dict[str, Any]] = [
+        {"name": v.name, "reason": f"only {v.n_points} points (need {opts.min_points_per_view})"}
+        for v in views
+        if v.n_points < max(opts.min_points_per_view, 4)
+    ]
+    if len(usable) < 3:
+        raise DegenerateError(
+            f"{len(usable)} usable view(s) with the target (need at least 3); record more views with the whole board visible"
+        )
+    say("closed-form initialisation")
+    starts, _ = zhang_initial(usable, image_size)
+    masks = [np.ones(v.n_points, dtype=bool) for v in usable]
+    best = None
+    for K0, poses_T in starts:  # refine from each closed-form start, keep the lowest cost
+        p0 = np.array([_pose6(T) for T in poses_T])
+        try:
+            kc, pc, _, info = _solve(
+                usable, masks, opts.model, opts, _initial_k(opts.model, K0), p0, two_stage=True
+            )
+        except ConvergenceError:
+            continue
+        if best is None or info["cost"] < best[2]:
+            best = (kc, pc, info["cost"])
+    if best is None:
+        raise ConvergenceError("intrinsics refinement diverged from every closed-form start")
+    k, poses = best[0], best[1]
+    rejected_corners: list[dict[str, Any]] = []
+    active = list(range(len(usable)))
+    say("refinement")
+    for round_ in range(opts.max_rejection_rounds):
+        vs = [usable[i] for i in active]
+        ms = [masks[i] for i in active]
+        k, P, prob, info = _solve(vs, ms, opts.model, opts, k, poses[active], two_stage=False)
+        poses[active] = P
+        proj = _Projector(opts.model)
+        r, _, va, pa = _assemble(proj, prob, k[prob.free], P)
+        e = np.linalg.norm(r.reshape(-1, 2), axis=1)
+        sigma = float(np.median(e) / np.sqrt(2 * np.log(2)))
+        thr = max(opts.corner_threshold_sigma * sigma, opts.corner_threshold_floor_px)
+        changed = False
+        for j in np.nonzero(e > thr)[0]:
+            vi = active[va[j]]
+            masks[vi][pa[j]] = False
+            rejected_corners.append(
+                {
+                    "view": usable[vi].name,
+                    "id": int(usable[vi].ids[pa[j]]),
+                    "residual_px": float(e[j]),
+                }
+            )
+            changed = True
+        keep = e <= thr  # judge views on the corners that survive this round
+        view_rms = np.array(
+            [
+                np.sqrt(np.mean(e[(va == i) & keep] ** 2)) if np.any((va == i) & keep) else np.inf
+                for i in range(len(active))
+            ]
+        )
+        med = float(np.median(view_rms))
+        bad = [
+            i
+            for i in range(len(active))
+            if view_rms[i] > max(opts.view_threshold_ratio * med, opts.view_threshold_floor_px)
+        ]
+        few = [i for i in range(len(active)) if masks[active[i]].sum() < opts.min_points_per_view]
+        frac = [
+            i
+            for i in range(len(active))
+            if 1 - masks[active[i]].mean() > opts.max_view_outlier_fraction
+        ]
+        drop = sorted(set(bad) | set(few) | set(frac))
+        if drop and len(active) - len(drop) >= 3:
+            for i in drop:
+                m_i = masks[active[i]]
+                if i in bad:
+                    reason = f"view RMS {view_rms[i]:.3f} px > {opts.view_threshold_ratio:g} x median {med:.3f} px"
+                elif i in frac:
+                    reason = f"{100 * (1 - m_i.mean()):.0f} % of its corners are outliers (> {100 * opts.max_view_outlier_fraction:.0f} %): an inconsistent view"
+                else:
+                    reason = f"only {int(m_i.sum())} inlier points left"
+                rejected_views.append(
+                    {"name": usable[active[i]].name, "rms_px": float(view_rms[i]), "reason": reason}
+                )
+            active = [a for j, a in enumerate(active) if j not in drop]
+            changed = True
+        if not changed:
+            break
+        log.info(
+            "rejection round %d: %d corners, %d views rejected so far",
+            round_ + 1,
+            len(rejected_corners),
+            len(rejected_views),
+        )
+    vs = [usable[i] for i in active]
+    ms = [masks[i] for i in active]
+    # Final plain least-squares polish on the inliers (the covariance assumes it).
+    k, P, prob, info = _solve(
+        vs,
+        ms,
+        opts.model,
+        dataclasses.replace(opts, huber_px=1e6),
+        k,
+        poses[active],
+        two_stage=False,
+    )
+    proj = _Projector(opts.model)
+    r, J, va, pa = _assemble(proj, prob, k[prob.free], P)
+    e2 = r.reshape(-1, 2)
+    e = np.linalg.norm(e2, axis=1)
+    m, n = J.shape
+    dof = m - n
+    if dof <= 0:
+        raise DegenerateError(f"{m // 2} points cannot determine {n} parameters; record more views")
+    ssr = float(r @ r)
+    s2 = ssr / dof
+    try:
+        cov_x = s2 * np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        raise DegenerateError(
+            "the normal equations are singular: the views do not determine every parameter"
+        ) from None
+    nkf = int(prob.free.sum())
+    Pm = _dk_dx(prob)
+    cov_k = Pm @ cov_x[:nkf, :nkf] @ Pm.T
+    names = MODEL_PARAMS[opts.model]
+    std = {nm: float(np.sqrt(max(cov_k[i, i], 0.0))) for i, nm in enumerate(names)}
+    camera = _camera_from_k(opts.model, k, image_size, camera_name)
+    per_view = []
+    T_cam_target = {}
+    tilts = {}
+    for i, v in enumerate(vs):
+        sel = va == i
+        per_view.append(
+            {
+                "name": v.name,
+                "rms_px": float(np.sqrt(np.mean(e[sel] ** 2))),
+                "n_points": int(sel.sum()),
+                "method": v.method,
+            }
+        )
+        T = _T(P[i])
+        T_cam_target[v.name] = T
+        tilts[v.name] = float(np.degrees(np.arccos(np.clip(abs(T[2, 2]), 0, 1))))
+    result = IntrinsicsResult(
+        camera=camera,
+        rms_px=float(np.sqrt(np.mean(e**2))),
+        sigma_px=float(np.sqrt(s2)),  # per-coordinate corner noise σ̂
+        per_view=per_view,
+        param_names=names,
+        params=k,
+        std=std,
+        covariance=cov_k,
+        T_cam_target=T_cam_target,
+        rejected_views=rejected_views,
+        rejected_corners=rejected_corners,
+        tilts_deg=tilts,
+        n_points=int(m // 2),
+        options=dataclasses.asdict(opts),
+        residuals={
+            "view": va,
+            "point": pa,
+            "residual_px": e2,
+            "image_points": np.concatenate(
+                [v.image_points[mm] for v, mm in zip(vs, ms, strict=True)]
+            ),
+        },
+    )
+    say("coverage and checks")
+    _coverage(result, image_size, opts)
+    _projection_uncertainty(result, camera, cov_k, vs)
+    if opts.cross_validation_folds >= 2 and len(vs) >= 4:
+        say("cross-validation")
+        result.cross_validation = _cross_validate(vs, ms, opts, k, P, image_size)
+    if opts.model_check and opts.model == "plumb_bob":
+        say("model check")
+        result.model_check = _model_check(vs, ms, opts, k, P, result)
+    _warn(result, opts)
+    return result
+
+
+def _coverage(res: IntrinsicsResult, size: tuple[int, int], opts: CalibrationOptions) -> None:
+    gx, gy = opts.coverage_grid
+    pts = res.residuals["image_points"]
+    w, h = size
+    H, _, _ = np.histogram2d(pts[:, 1], pts[:, 0], bins=(gy, gx), range=((0, h), (0, w)))
+    empty = float(np.mean(H == 0))
+    border = np.concatenate([H[0], H[-1], H[1:-1, 0], H[1:-1, -1]])
+    res.coverage = {
+        "grid_cols_rows": [gx, gy],
+        "counts": H.astype(int).tolist(),
+        "empty_fraction": empty,
+        "border_empty_fraction": float(np.mean(border == 0)),
+    }
+
+
+def _projection_uncertainty(
+    res: IntrinsicsResult, cam: CameraModel, cov_k: np.ndarray, views: Sequence[ViewObservation]
+) -> None:
+    """1σ of the projection of a point at the median board distance, over a pixel grid,
+    from the intrinsics covariance (camera frame held fixed)."""
+    d = float(np.median([T[2, 3] for T in res.T_cam_target.values()]))
+    w, h = cam.size
+    us, vs_ = np.linspace(0, w - 1, 9), np.linspace(0, h - 1, 7)
+    grid = np.stack(np.meshgrid(us, vs_), axis=-1).reshape(-1, 2)
+    P = cam.unproject(grid, d)
+    ok = np.isfinite(P).all(axis=1)
+    k = res.params
+    eps = 1e-6 * np.maximum(np.abs(k), 1.0)
+    Jp = np.zeros((grid.shape[0], 2, k.size))
+    for i in range(k.size):
+        kp, km = k.copy(), k.copy()
+        kp[i] += eps[i]
+        km[i] -= eps[i]
+        up = _camera_from_k(cam.model, kp, cam.size).project(P[ok])
+        um = _camera_from_k(cam.model, km, cam.size).project(P[ok])
+        Jp[ok, :, i] = (up - um) / (2 * eps[i])
+    sig = np.full(grid.shape[0], np.nan)
+    sig[ok] = np.sqrt(np.einsum("nij,jk,nik->n", Jp[ok], cov_k, Jp[ok]))
+
+    def nanmax(a: np.ndarray) -> float:
+        return float(np.max(a[np.isfinite(a)])) if np.any(np.isfinite(a)) else float("nan")
+
+    res.projection_uncertainty = {
+        "distance_m": d,
+        "centre_px": float(sig[len(sig) // 2]),
+        "max_px": nanmax(sig),
+        "corners_px": nanmax(sig[[0, 8, -9, -1]]),
+        "grid_px": sig.reshape(len(vs_), len(us)),
+    }
+
+
+def _cross_validate(
+    vs: list[ViewObservation],
+    ms: list[np.ndarray],
+    opts: CalibrationOptions,
+    k: np.ndarray,
+    P: np.ndarray,
+    size: tuple[int, int],
+) -> dict[str, Any]:
+    import cv2
+
+    n = len(vs)
+    folds = min(opts.cross_validation_folds, n)
+    idx = np.arange(n)
+    fx, fy, held = [], [], []
+    for f in range(folds):
+        test = idx[f::folds]
+        train = np.setdiff1d(idx, test)
+        if len(train) < 3:
+            continue
+        kf, _, _, _ = _solve(
+            [vs[i] for i in train],
+            [ms[i] for i in train],
+            opts.model,
+            dataclasses.replace(opts, huber_px=1e6),
+            k,
+            P[train],
+            two_stage=False,
+        )
+        cam = _camera_from_k(opts.model, kf, size)
+        fx.append(kf[0])
+        fy.append(kf[1])
+        for i in test:
+            obj = vs[i].object_points[ms[i]]
+            img = vs[i].image_points[ms[i]]
+            und = cam.undistort_points(img)
+            if not np.all(np.isfinite(und)):
+                continue
+            ok, rv, tv = cv2.solvePnP(obj, und, cam.K, None, flags=cv2.SOLVEPNP_ITERATIVE)
+            if not ok:
+                continue
+            rv, tv = cv2.solvePnPRefineLM(obj, und, cam.K, None, rv, tv)
+            T = _T(np.concatenate([rv.ravel(), tv.ravel()]))
+            proj = cam.project((T[:3, :3] @ obj.T).T + T[:3, 3])
+            held.append(np.sum((proj - img) ** 2, axis=1))
+    all_held = np.concatenate(held) if held else np.array([np.nan])
+    return {
+        "folds": folds,
+        "fx_px": [float(v) for v in fx],
+        "fy_px": [float(v) for v in fy],
+        "fx_std_px": float(np.std(fx, ddof=1)) if len(fx) > 1 else float("nan"),
+        "fy_std_px": float(np.std(fy, ddof=1)) if len(fy) > 1 else float("nan"),
+        "heldout_rms_px": float(np.sqrt(np.mean(all_held))),
+    }
+
+
+def _model_check(
+    vs: list[ViewObservation],
+    ms: list[np.ndarray],
+    opts: CalibrationOptions,
+    k: np.ndarray,
+    P: np.ndarray,
+    res: IntrinsicsResult,
+) -> dict[str, Any]:
+    """Refit with k3 toggled and compare the residual σ (an F-test-like comparison)."""
+    alt = dataclasses.replace(opts, fix_k3=not opts.fix_k3, huber_px=1e6)
+    k_alt = k.copy()
+    if opts.fix_k3 is False:
+        k_alt[8] = 0.0
+    ka, Pa, prob, _ = _solve(vs, ms, opts.model, alt, k_alt, P, two_stage=False)
+    r, J, _, _ = _assemble(_Projector(opts.model), prob, ka[prob.free], Pa)
+    dof = J.shape[0] - J.shape[1]
+    rms_alt = float(np.sqrt(np.mean(np.sum(r.reshape(-1, 2) ** 2, axis=1))))
+    out: dict[str, Any] = {
+        "compared": "k3 free" if opts.fix_k3 else "k3 fixed at 0",
+        "rms_px": res.rms_px,
+        "alternative_rms_px": rms_alt,
+    }
+    ssr, ssr_alt = res.rms_px**2 * res.n_points * 2, rms_alt**2 * res.n_points * 2
+    if opts.fix_k3:
+        f_stat = (ssr - ssr_alt) / (ssr_alt / max(dof, 1))
+        out["f_statistic"] = float(f_stat)
+        out["verdict"] = (
+            "k3 needed: refit without --fix-k3"
+            if f_stat > 25 and rms_alt < 0.97 * res.rms_px
+            else "k3 not needed"
+        )
+    else:
+        k3, s3 = res.params[8], res.std["k3"]
+        out["k3_over_sigma"] = float(abs(k3) / s3) if s3 > 0 else float("inf")
+        out["verdict"] = (
+            "k3 significant: keep it"
+            if abs(k3) > 3 * s3
+            else "k3 not significant (|k3| < 3σ): --fix-k3 gives a steadier model"
+        )
+    return out
+
+
+def _warn(res: IntrinsicsResult, opts: CalibrationOptions) -> None:
+    from calibkit.camera import camera_checks
+
+    w = res.warnings
+    w.extend(f"camera check: {c}" for c in camera_checks(res.camera))
+    cov = res.coverage
+    if cov.get("empty_fraction", 0) > 0.25:
+        w.append(
+            f"corners leave {100 * cov['empty_fraction']:.0f} % of the image grid empty: distortion is extrapolated there; add views with the board near the edges and corners"
+        )
+    elif cov.get("border_empty_fraction", 0) > 0.4:
+        w.append(
+            f"{100 * cov['border_empty_fraction']:.0f} % of the border cells have no corner: add views with the board at the image edges"
+        )
+    tilts = list(res.tilts_deg.values())
+    if tilts and max(tilts) < 20.0:
+        w.append(
+            f"largest board tilt is {max(tilts):.0f}°: focal length and distance are poorly separated; add views tilted 30–45°"
+        )
+    if res.rejected_views:
+        w.append(
+            f"{len(res.rejected_views)} view(s) rejected: "
+            + ", ".join(v["name"] for v in res.rejected_views)
+        )
+    if len(res.per_view) < 8:
+        w.append(f"only {len(res.per_view)} views used; 15–30 give a well-determined camera")
+    mc = res.model_check
+    if mc.get("verdict", "").startswith("k3 needed"):
+        w.append(
+            f"model check: {mc['verdict']} (RMS {mc['rms_px']:.3f} -> {mc['alternative_rms_px']:.3f} px)"
+        )
+    cv = res.cross_validation
+    if (
+        cv
+        and np.isfinite(cv.get("fx_std_px", np.nan))
+        and cv["fx_std_px"] > 5 * max(res.std["fx"], 1e-9) * np.sqrt(max(cv["folds"] - 1, 1))
+    ):
+        w.append(
+            f"cross-validation: fx varies by {cv['fx_std_px']:.2f} px across folds, far more than its 1σ {res.std['fx']:.2f} px: some views disagree"
+        )
+
+
+def calibrate_opencv(
+    views: Sequence[ViewObservation],
+    image_size: tuple[int, int],
+    *,
+    model: str = "plumb_bob",
+    flags: int = 0,
+    criteria: tuple[int, int, float] | None = None,
+) -> tuple[CameraModel, float, list[np.ndarray]]:
+    """``cv2.calibrateCamera`` (or ``cv2.fisheye.calibrate``) on the same observations.
+
+    Returns the camera, OpenCV's RMS (px) and the board poses ``T_cam_target``.
+    """
+    import cv2
+
+    obj = [v.object_points.astype(np.float32).reshape(-1, 1, 3) for v in views]
+    img = [v.image_points.astype(np.float32).reshape(-1, 1, 2) for v in views]
+    if model == "fisheye":
+        K = np.zeros((3, 3))
+        D = np.zeros((4, 1))
+        crit = criteria or (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+        rms, K, D, rvecs, tvecs = cv2.fisheye.calibrate(
+            obj,
+            img,
+            image_size,
+            K,
+            D,
+            flags=flags | cv2.fisheye.CALIB_RECOMPUTE_EXTRINSIC,
+            criteria=crit,
+        )
+        dist = D.ravel()
+    else:
+        if model == "rational":
+            flags |= cv2.CALIB_RATIONAL_MODEL
+        crit = criteria or (
+            cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS,
+            30,
+            np.finfo(float).eps,
+        )
+        rms, K, D, rvecs, tvecs = cv2.calibrateCamera(
+            obj, img, image_size, None, None, flags=flags, criteria=crit
+        )
+        dist = D.ravel()[: 8 if model == "rational" else 5]
+    cam = CameraModel(K=K, dist=dist, model=model, width=image_size[0], height=image_size[1])
+    poses = [_T(np.concatenate([r.ravel(), t.ravel()])) for r, t in zip(rvecs, tvecs, strict=True)]
+    return cam, float(rms), poses
