@@ -245,18 +245,34 @@ class CameraModel:
         within 10 (84° off axis) for the Brown models; for fisheye, in terms of
         ``tan(θ)`` up to θ = 89.9°."""
         if self.model == "fisheye":
-            th = np.linspace(0.0, np.deg2rad(89.9), 20001)
             k1, k2, k3, k4 = self.dist
-            th2 = th * th
-            d = 1 + th2 * (3 * k1 + th2 * (5 * k2 + th2 * (7 * k3 + th2 * 9 * k4)))
-            bad = np.nonzero(d <= 0)[0]
-            out = float(np.tan(th[bad[0] - 1])) if bad.size else float(np.tan(th[-1]))
+
+            def slope(th: np.ndarray) -> np.ndarray:
+                th2 = th * th
+                return 1 + th2 * (3 * k1 + th2 * (5 * k2 + th2 * (7 * k3 + th2 * 9 * k4)))
+
+            lo_hi = (0.0, np.deg2rad(89.9))
+            to_radius = np.tan
         else:
-            r = np.linspace(0.0, 10.0, 200001)
-            _xd, _, j11, _, _, _ = self._distort_with_jacobian(r, np.zeros_like(r))
-            # Radial derivative along the x axis (tangential terms are small).
-            bad = np.nonzero(j11 <= 0)[0]
-            out = float(r[bad[0] - 1]) if bad.size else float("inf")
+
+            def slope(r: np.ndarray) -> np.ndarray:
+                return self._distort_with_jacobian(r, np.zeros_like(r))[2]
+
+            lo_hi = (0.0, 10.0)
+            to_radius = np.asarray
+        # Coarse scan for the first fold, then bisection on the bracket.
+        grid = np.linspace(*lo_hi, 2001)
+        bad = np.nonzero(slope(grid) <= 0)[0]
+        if not bad.size:
+            return float(to_radius(lo_hi[1])) if self.model == "fisheye" else float("inf")
+        a, b = grid[bad[0] - 1], grid[bad[0]]
+        for _ in range(40):
+            m = 0.5 * (a + b)
+            if slope(np.array([m]))[0] > 0:
+                a = m
+            else:
+                b = m
+        out = float(to_radius(a))
         return out
 
     def undistort_normalized(self, xy_d: npt.ArrayLike) -> np.ndarray:

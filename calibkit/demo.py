@@ -68,17 +68,27 @@ def stage_intrinsics(*, out_dir: Path, seed: int) -> str:
         height=480,
         name="demo_rgbd",
     )
-    spec = TargetSpec(type="checkerboard", name="checkerboard_9x6_25mm", inner_corners=(9, 6), square_size_m=0.025)
+    spec = TargetSpec(
+        type="checkerboard", name="checkerboard_9x6_25mm", inner_corners=(9, 6), square_size_m=0.025
+    )
     data = out_dir / "intrinsics_data"
     with atomic_dir(data) as tmp:
-        make_intrinsics_dataset(tmp, spec, np.random.default_rng(seed), preset=IntrinsicsPreset(camera=truth_cam, n_views=14, distance_m=(0.3, 0.6)))
+        make_intrinsics_dataset(
+            tmp,
+            spec,
+            np.random.default_rng(seed),
+            preset=IntrinsicsPreset(camera=truth_cam, n_views=14, distance_m=(0.3, 0.6)),
+        )
     det = detect_images(list_images(data / "images"), spec)
     assert det.image_size is not None
     res = calibrate(det.views, det.image_size, camera_name="demo_rgbd")
     save_camera(out_dir / "camera_calibrated.yaml", res.camera, extra=res.to_dict())
     with atomic_dir(out_dir / "intrinsics_report") as tmp:
         intrinsics_report(res, det, tmp)
-    errs = {k: (getattr(res.camera, k) - getattr(truth_cam, k)) / res.std[k] for k in ("fx", "fy", "cx", "cy")}
+    errs = {
+        k: (getattr(res.camera, k) - getattr(truth_cam, k)) / res.std[k]
+        for k in ("fx", "fy", "cx", "cy")
+    }
     worst = max(errs, key=lambda k: abs(errs[k]))
     return (
         f"{len(res.per_view)} views, RMS {res.rms_px:.3f} px; fx error {res.camera.fx - truth_cam.fx:+.2f} px "

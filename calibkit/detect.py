@@ -225,11 +225,42 @@ class DetectOptions:
     good_lattice_rms_px: float = (
         0.1  # classic corners fitting the lattice this well skip the SB detector
     )
-    min_partial_corners: int = 20
+    min_partial_corners: int = 12
     partial_border_px: float = 10.0
     max_partial_lattice_rms_px: float = 0.3
     allow_partial: bool = True
-    subpix_window: int = 0  # 0 = from the board's apparent square size
+    subpix_window: int = 0  # cornerSubPix half-window; 0 = from the board's apparent square size
+    max_subpix_window: int = 7
+
+
+def _lattice_is_whole_board(
+    gray: np.ndarray, lg: np.ndarray, pts: np.ndarray, nc: int, nr: int
+) -> bool:
+    """True when, on every side, the band just beyond the lattice's edge squares (1.25
+    squares past the last corner row/column) is inside the image and uniformly bright
+    (the white margin) instead of a further row of squares."""
+    H = _homography(lg, pts)
+    inside = [_sample(gray, H, c + 0.5, r + 0.5) for c in range(nc - 1) for r in range(nr - 1)]
+    inside = [v for v in inside if np.isfinite(v)]
+    if len(inside) < 4:
+        return False
+    lo, hi = np.percentile(inside, 10), np.percentile(inside, 90)
+    contrast = hi - lo
+    if contrast <= 0:
+        return False
+    sides = [
+        [(c + 0.5, -1.25) for c in range(-1, nc)],
+        [(c + 0.5, nr + 0.25) for c in range(-1, nc)],
+        [(-1.25, r + 0.5) for r in range(-1, nr)],
+        [(nc + 0.25, r + 0.5) for r in range(-1, nr)],
+    ]
+    for side in sides:
+        vals = np.array([_sample(gray, H, gx, gy) for gx, gy in side])
+        if not np.all(np.isfinite(vals)):
+            return False  # runs out of the image: may continue beyond the frame
+        if np.std(vals) > 0.15 * contrast or np.mean(vals) < lo + 0.6 * contrast:
+            return False  # the pattern (or something dark) continues on this side
+    return True
 
 
 def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tuple[Any, ...] | str:
@@ -252,9 +283,10 @@ def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tu
         )
     if ok:
         c = c.reshape(-1, 2)
-        # Sub-pixel window: about a third of the smallest corner spacing, 3..11 px.
+        # Sub-pixel half-window: a quarter of the smallest corner spacing, 3..7 px (larger
+        # windows reach into neighbouring squares and bias the corner under perspective).
         d = np.linalg.norm(np.diff(c.reshape(rows, cols, 2), axis=1), axis=-1).min()
-        win = opts.subpix_window or int(np.clip(d / 3, 3, 11))
+        win = opts.subpix_window or int(np.clip(d / 4, 3, opts.max_subpix_window))
         crit = (
             cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT,
             int(opts.subpix_criteria[0]),
@@ -315,19 +347,9 @@ def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tu
     if nr * nc != len(pts) or max(nr, nc) > max(cols, rows) or min(nr, nc) > min(cols, rows):
         return f"partial checkerboard lattice {nc}x{nr} does not fit the {cols}x{rows} board in the spec"
     lg = np.stack(np.meshgrid(np.arange(nc), np.arange(nr)), axis=-1).reshape(-1, 2).astype(float)
-    # A lattice whose next ring of corners would still fall well inside the image is a
-    # whole board: then the board does not have the size the spec says.
-    H = _homography(lg, pts)
-    ring = np.array(
-        [[c, r] for c in range(-1, nc + 1) for r in (-1, nr)]
-        + [[c, r] for c in (-1, nc) for r in range(nr)],
-        float,
-    )
-    pr = np.c_[ring, np.ones(len(ring))] @ H.T
-    pr = pr[:, :2] / pr[:, 2:3]
-    hh, ww = gray.shape
-    inside = (pr[:, 0] > 15) & (pr[:, 0] < ww - 16) & (pr[:, 1] > 15) & (pr[:, 1] < hh - 16)
-    if np.all(inside) and (nc, nr) != (cols, rows):
+    # A lattice whose surroundings are in view and plain on all four sides (the quiet
+    # zone, no further squares) is a whole board: the board does not have the spec's size.
+    if (nc, nr) != (cols, rows) and _lattice_is_whole_board(gray, lg, pts, nc, nr):
         return f"the board in view has {max(nc, nr)}x{min(nc, nr)} inner corners, the spec says {cols}x{rows}"
     ew = edge_width_px(gray, pts)
     if ew > opts.max_edge_width_px:
@@ -339,6 +361,11 @@ def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tu
     pts, lg = pts[keep], lg[keep]
     if len(pts) < opts.min_partial_corners:
         return f"checkerboard not found (only a partial lattice of {int(keep.sum())} corners away from the border; need {opts.min_partial_corners})"
+    span = lg.max(axis=0) - lg.min(axis=0) + 1
+    if span.min() < 4:
+        # Third differences need 4 corners in a line: a 3-wide lattice cannot be verified
+        # (SB sometimes skips a row in such strips).
+        return f"checkerboard not found (partial lattice only {int(span.min())} corners wide; need 4 to verify it)"
     rms = lattice_rms_px(lg, pts)
     if not rms <= opts.max_partial_lattice_rms_px:
         return (
@@ -490,6 +517,8 @@ def detect_images(
             if progress:
                 progress(1)
     else:
+        import cv2  # noqa: F401  - loaded once here, inherited by the forked workers
+
         args = [(p, spec.to_dict(), spec.source_dir, opts) for p in paths]
         results = []
         with ProcessPoolExecutor(max_workers=min(n_jobs, len(paths))) as ex:

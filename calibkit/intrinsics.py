@@ -229,8 +229,8 @@ class _Projector:
         self.model = model
         if model not in self._cache:
             self._cache[model] = self._build(model)
-        self.fn = self._cache[model]
-        self._mapped: dict[int, Any] = {}
+        self.fn_full, self.fn_res = self._cache[model]
+        self.nk = len(MODEL_PARAMS[model])
 
     @staticmethod
     def _build(model: str) -> Any:
@@ -268,21 +268,64 @@ class _Projector:
             xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
             yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
         uv = ca.vertcat(fx * xd + cx, fy * yd + cy)
-        return ca.Function("proj", [k, pose, X], [uv, ca.jacobian(uv, k), ca.jacobian(uv, pose)])
+        full = ca.Function(
+            "proj_jac",
+            [k, pose, X],
+            [uv, ca.densify(ca.jacobian(uv, k)), ca.densify(ca.jacobian(uv, pose))],
+        )
+        resid = ca.Function("proj", [k, pose, X], [uv])
+        return full, resid
 
-    def __call__(
-        self, k: np.ndarray, poses: np.ndarray, X: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-point projections (n, 2), d/dk (n, 2, nk), d/dpose (n, 2, 6); poses (n, 6), X (n, 3)."""
+    def evaluator(self, X: np.ndarray) -> _Evaluator:
+        return _Evaluator(self, X)
+
+
+class _Evaluator:
+    """Casadi functions mapped over a fixed set of n board points, evaluated into
+    preallocated numpy buffers (no per-call conversion)."""
+
+    def __init__(self, proj: _Projector, X: np.ndarray) -> None:
         n = X.shape[0]
-        if n not in self._mapped:
-            self._mapped[n] = self.fn.map(n, "serial")
-        uv, Jk, Jp = self._mapped[n](k, poses.T, X.T)
-        nk = k.size
-        uv = np.asarray(uv).T
-        Jk = np.asarray(Jk).reshape(2, n, nk).transpose(1, 0, 2)
-        Jp = np.asarray(Jp).reshape(2, n, 6).transpose(1, 0, 2)
-        return uv, Jk, Jp
+        self.n, nk = n, proj.nk
+        self.k = np.zeros(nk * n)  # k repeated per point (map input nk x n, column-major)
+        self.p = np.zeros(6 * n)  # poses per point, (n, 6) C order == 6 x n column-major
+        self.X = np.ascontiguousarray(X, dtype=float).reshape(-1).copy()
+        self.uv = np.zeros(2 * n)
+        self.Jk = np.zeros(2 * nk * n)
+        self.Jp = np.zeros(12 * n)
+        self._full = proj.fn_full.map(n, "serial")
+        self._res = proj.fn_res.map(n, "serial")
+        self._bf, self._tf = self._full.buffer()
+        self._br, self._tr = self._res.buffer()
+        for b in (self._bf, self._br):
+            for i, a in enumerate((self.k, self.p, self.X)):
+                b.set_arg(i, memoryview(a))  # type: ignore[arg-type]
+        self._br.set_res(0, memoryview(self.uv))  # type: ignore[arg-type]
+        for i, a in enumerate((self.uv, self.Jk, self.Jp)):
+            self._bf.set_res(i, memoryview(a))  # type: ignore[arg-type]
+
+    def _load(self, k: np.ndarray, poses_pp: np.ndarray) -> None:
+        self.k.reshape(self.n, -1)[:] = k
+        self.p.reshape(self.n, 6)[:] = poses_pp
+
+    def residual_uv(self, k: np.ndarray, poses_pp: np.ndarray) -> np.ndarray:
+        """Projections (n, 2)."""
+        self._load(k, poses_pp)
+        self._tr()
+        return self.uv.reshape(self.n, 2).copy()
+
+    def full(
+        self, k: np.ndarray, poses_pp: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Projections (n, 2), d/dk (n, 2, nk), d/dpose (n, 2, 6)."""
+        self._load(k, poses_pp)
+        self._tf()
+        n = self.n
+        return (
+            self.uv.reshape(n, 2).copy(),
+            self.Jk.reshape(n, -1, 2).transpose(0, 2, 1).copy(),
+            self.Jp.reshape(n, 6, 2).transpose(0, 2, 1).copy(),
+        )
 
 
 # --------------------------------------------------------------------------- options and result
@@ -399,34 +442,92 @@ def _dk_dx(prob: _Problem) -> np.ndarray:
     return P
 
 
-def _assemble(
-    proj: _Projector, prob: _Problem, xk: np.ndarray, poses: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Residuals (m,), Jacobian (m, n_free + 6 n_views), per-point view index, point index."""
-    k = _k_from_x(prob, xk)
-    X, P6, vid, pid = [], [], [], []
+@dataclass
+class _Points:
+    """The inlier corners of a problem, flattened: views are contiguous segments."""
+
+    X: np.ndarray  # (n, 3) board points, m
+    obs: np.ndarray  # (n, 2) observed pixels
+    view: np.ndarray  # (n,) index into the problem's views
+    point: np.ndarray  # (n,) index into that view's points
+    starts: np.ndarray  # (n_views,) first row of each view's segment
+    n_views: int
+
+
+def _points(prob: _Problem) -> _Points:
+    X, obs, vid, pid = [], [], [], []
     for i, (v, m) in enumerate(zip(prob.views, prob.masks, strict=True)):
         sel = np.nonzero(m)[0]
         X.append(v.object_points[sel])
-        P6.append(np.repeat(poses[i][None], sel.size, axis=0))
+        obs.append(v.image_points[sel])
         vid.append(np.full(sel.size, i))
         pid.append(sel)
-    Xa, Pa, va, pa = np.concatenate(X), np.concatenate(P6), np.concatenate(vid), np.concatenate(pid)
-    uv, Jk, Jp = proj(k, Pa, Xa)
-    obs = np.concatenate([v.image_points[m] for v, m in zip(prob.views, prob.masks, strict=True)])
-    r = (uv - obs).reshape(-1)
-    n_pts = Xa.shape[0]
-    nkf = xk.size
-    J = np.zeros((2 * n_pts, nkf + 6 * len(prob.views)))
-    J[:, :nkf] = (Jk @ _dk_dx(prob)).reshape(2 * n_pts, nkf)
-    cols = nkf + 6 * va[:, None] + np.arange(6)[None, :]  # (n, 6)
-    rows = np.arange(2 * n_pts).reshape(n_pts, 2)
-    J[rows[:, :, None], np.repeat(cols[:, None, :], 2, axis=1)] = Jp
-    return r, J, va, pa
+    view = np.concatenate(vid)
+    counts = np.bincount(view, minlength=len(prob.views))
+    if np.any(counts == 0):
+        raise DegenerateError("a view has no inlier corners left")
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    return _Points(
+        np.concatenate(X), np.concatenate(obs), view, np.concatenate(pid), starts, len(prob.views)
+    )
+
+
+def _residuals(
+    ev: _Evaluator, prob: _Problem, pts: _Points, xk: np.ndarray, poses: np.ndarray
+) -> np.ndarray:
+    """Residuals (n, 2) px at intrinsics ``xk`` (free part) and per-view poses (V, 6)."""
+    return ev.residual_uv(_k_from_x(prob, xk), poses[pts.view]) - pts.obs
+
+
+def _normal_equations(
+    ev: _Evaluator,
+    prob: _Problem,
+    pts: _Points,
+    xk: np.ndarray,
+    poses: np.ndarray,
+    w: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Residuals (n, 2), ``JᵀWJ`` and ``JᵀWr`` over [free intrinsics, 6 per view], built
+    from per-point blocks (the pose columns of one point touch only its view)."""
+    uv, Jk, Jp = ev.full(_k_from_x(prob, xk), poses[pts.view])
+    r = uv - pts.obs
+    Jx = Jk @ _dk_dx(prob)  # (n, 2, nkf)
+    if w is not None:
+        sw = np.sqrt(w)[:, None, None]
+        Jx, Jp, rw = Jx * sw, Jp * sw, r * sw[:, :, 0]
+    else:
+        rw = r
+    nkf, V = Jx.shape[2], pts.n_views
+    A = np.zeros((nkf + 6 * V, nkf + 6 * V))
+    g = np.zeros(nkf + 6 * V)
+    A[:nkf, :nkf] = np.einsum("nik,nil->kl", Jx, Jx)
+    g[:nkf] = np.einsum("nik,ni->k", Jx, rw)
+    Akp = np.add.reduceat(np.einsum("nik,nil->nkl", Jx, Jp), pts.starts, axis=0)  # (V, nkf, 6)
+    App = np.add.reduceat(np.einsum("nik,nil->nkl", Jp, Jp), pts.starts, axis=0)  # (V, 6, 6)
+    gp = np.add.reduceat(np.einsum("nik,ni->nk", Jp, rw), pts.starts, axis=0)  # (V, 6)
+    for v in range(V):
+        c = nkf + 6 * v
+        A[:nkf, c : c + 6] = Akp[v]
+        A[c : c + 6, :nkf] = Akp[v].T
+        A[c : c + 6, c : c + 6] = App[v]
+        g[c : c + 6] = gp[v]
+    return r, A, g
+
+
+def _evaluate(
+    prob: _Problem, k: np.ndarray, poses: np.ndarray, *, jacobian: bool
+) -> tuple[np.ndarray, np.ndarray | None, _Points]:
+    """Residuals (n, 2) at full intrinsics ``k`` and, with ``jacobian``, the unweighted ``JᵀJ``."""
+    pts = _points(prob)
+    ev = _Projector(prob.model).evaluator(pts.X)
+    xk = k[prob.free]
+    if not jacobian:
+        return _residuals(ev, prob, pts, xk, poses), None, pts
+    r, A, _ = _normal_equations(ev, prob, pts, xk, poses, None)
+    return r, A, pts
 
 
 def _lm(
-    proj: _Projector,
     prob: _Problem,
     xk: np.ndarray,
     poses: np.ndarray,
@@ -437,28 +538,28 @@ def _lm(
     """Levenberg–Marquardt with Huber IRLS weights on each corner's 2D residual."""
 
     def weights(r: np.ndarray) -> np.ndarray:
-        e = np.linalg.norm(r.reshape(-1, 2), axis=1)
-        w = np.where(e <= huber_px, 1.0, huber_px / np.maximum(e, 1e-300))
-        return np.repeat(w, 2)
+        e = np.linalg.norm(r, axis=1)
+        return np.where(e <= huber_px, 1.0, huber_px / np.maximum(e, 1e-300))
 
     def cost(r: np.ndarray) -> float:
-        e = np.linalg.norm(r.reshape(-1, 2), axis=1)
+        e = np.linalg.norm(r, axis=1)
         return float(np.sum(np.where(e <= huber_px, 0.5 * e**2, huber_px * (e - 0.5 * huber_px))))
 
+    pts = _points(prob)
+    ev = _Projector(prob.model).evaluator(pts.X)
     nkf = xk.size
     x = np.concatenate([xk, poses.reshape(-1)])
-    r, J, _, _ = _assemble(proj, prob, x[:nkf], x[nkf:].reshape(-1, 6))
+    r = _residuals(ev, prob, pts, x[:nkf], x[nkf:].reshape(-1, 6))
     c = cost(r)
     lam = 1e-3
     it = 0
+    rel = 1.0
     while it < max_iter:
         it += 1
-        w = weights(r)
-        JtW = J.T * w
-        A = JtW @ J
-        g = JtW @ r
+        _, A, g = _normal_equations(ev, prob, pts, x[:nkf], x[nkf:].reshape(-1, 6), weights(r))
         D = np.diag(np.maximum(np.diag(A), 1e-12))
         improved = False
+        step = np.zeros_like(x)
         for _ in range(12):
             try:
                 step = -np.linalg.solve(A + lam * D, g)
@@ -466,16 +567,16 @@ def _lm(
                 lam *= 10
                 continue
             xn = x + step
-            rn, Jn, _, _ = _assemble(proj, prob, xn[:nkf], xn[nkf:].reshape(-1, 6))
+            rn = _residuals(ev, prob, pts, xn[:nkf], xn[nkf:].reshape(-1, 6))
             cn = cost(rn)
             if np.isfinite(cn) and cn <= c:
                 rel = (c - cn) / max(c, 1e-300)
-                x, r, J, c = xn, rn, Jn, cn
+                x, r, c = xn, rn, cn
                 lam = max(lam / 3, 1e-12)
                 improved = True
                 break
             lam *= 5
-        if not improved or rel < 1e-13 or np.linalg.norm(step) < 1e-12 * (1 + np.linalg.norm(x)):
+        if not improved or rel < 1e-10 or np.linalg.norm(step) < 1e-12 * (1 + np.linalg.norm(x)):
             break
     if not np.isfinite(c):
         raise ConvergenceError("intrinsics refinement diverged (non-finite reprojection error)")
@@ -515,13 +616,14 @@ def _solve(
     k0: np.ndarray,
     poses0: np.ndarray,
     *,
-    two_stage: bool,
+    stages: tuple[int, ...] = (2,),
+    max_iter: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray, _Problem, dict[str, Any]]:
-    proj = _Projector(model)
+    """LM from (k0, poses0); stage 1 frees only k1, k2 of the distortion, stage 2 all."""
     k = k0.copy()
     poses = poses0.copy()
     info: dict[str, Any] = {}
-    for stage in (1, 2) if two_stage else (2,):
+    for stage in stages:
         prob = _Problem(
             model=model,
             k_full=k.copy(),
@@ -532,7 +634,11 @@ def _solve(
             aspect=k[1] / k[0] if opts.fix_aspect else 1.0,
         )
         xk, poses, info = _lm(
-            proj, prob, k[prob.free], poses, huber_px=opts.huber_px, max_iter=opts.max_iterations
+            prob,
+            k[prob.free],
+            poses,
+            huber_px=opts.huber_px,
+            max_iter=max_iter or opts.max_iterations,
         )
         k = _k_from_x(prob, xk)
     return k, poses, prob, info
@@ -599,11 +705,14 @@ def calibrate(
     starts, _ = zhang_initial(usable, image_size)
     masks = [np.ones(v.n_points, dtype=bool) for v in usable]
     best = None
-    for K0, poses_T in starts:  # refine from each closed-form start, keep the lowest cost
+    for (
+        K0,
+        poses_T,
+    ) in starts:  # a first refinement from each closed-form start; keep the lowest cost
         p0 = np.array([_pose6(T) for T in poses_T])
         try:
             kc, pc, _, info = _solve(
-                usable, masks, opts.model, opts, _initial_k(opts.model, K0), p0, two_stage=True
+                usable, masks, opts.model, opts, _initial_k(opts.model, K0), p0, stages=(1,)
             )
         except ConvergenceError:
             continue
@@ -618,11 +727,11 @@ def calibrate(
     for round_ in range(opts.max_rejection_rounds):
         vs = [usable[i] for i in active]
         ms = [masks[i] for i in active]
-        k, P, prob, info = _solve(vs, ms, opts.model, opts, k, poses[active], two_stage=False)
+        k, P, prob, info = _solve(vs, ms, opts.model, opts, k, poses[active])
         poses[active] = P
-        proj = _Projector(opts.model)
-        r, _, va, pa = _assemble(proj, prob, k[prob.free], P)
-        e = np.linalg.norm(r.reshape(-1, 2), axis=1)
+        r, _, pts = _evaluate(prob, k, P, jacobian=False)
+        va, pa = pts.view, pts.point
+        e = np.linalg.norm(r, axis=1)
         sigma = float(np.median(e) / np.sqrt(2 * np.log(2)))
         thr = max(opts.corner_threshold_sigma * sigma, opts.corner_threshold_floor_px)
         changed = False
@@ -681,28 +790,24 @@ def calibrate(
         )
     vs = [usable[i] for i in active]
     ms = [masks[i] for i in active]
-    # Final plain least-squares polish on the inliers (the covariance assumes it).
-    k, P, prob, info = _solve(
-        vs,
-        ms,
-        opts.model,
-        dataclasses.replace(opts, huber_px=1e6),
-        k,
-        poses[active],
-        two_stage=False,
-    )
-    proj = _Projector(opts.model)
-    r, J, va, pa = _assemble(proj, prob, k[prob.free], P)
-    e2 = r.reshape(-1, 2)
+    # Final plain least-squares polish on the inliers (the covariance assumes it); when every
+    # inlier residual is inside the Huber threshold the robust optimum already is that.
+    if changed or float(np.max(e[keep])) > opts.huber_px:
+        k, P, prob, info = _solve(
+            vs, ms, opts.model, dataclasses.replace(opts, huber_px=1e6), k, poses[active]
+        )
+    e2, JtJ, pts = _evaluate(prob, k, P, jacobian=True)
+    assert JtJ is not None
+    va, pa = pts.view, pts.point
     e = np.linalg.norm(e2, axis=1)
-    m, n = J.shape
+    m, n = 2 * e2.shape[0], JtJ.shape[0]
     dof = m - n
     if dof <= 0:
         raise DegenerateError(f"{m // 2} points cannot determine {n} parameters; record more views")
-    ssr = float(r @ r)
+    ssr = float(np.sum(e2**2))
     s2 = ssr / dof
     try:
-        cov_x = s2 * np.linalg.inv(J.T @ J)
+        cov_x = s2 * np.linalg.inv(JtJ)
     except np.linalg.LinAlgError:
         raise DegenerateError(
             "the normal equations are singular: the views do not determine every parameter"
@@ -843,7 +948,7 @@ def _cross_validate(
             dataclasses.replace(opts, huber_px=1e6),
             k,
             P[train],
-            two_stage=False,
+            max_iter=6,
         )
         cam = _camera_from_k(opts.model, kf, size)
         fx.append(kf[0])
@@ -885,10 +990,10 @@ def _model_check(
     k_alt = k.copy()
     if opts.fix_k3 is False:
         k_alt[8] = 0.0
-    ka, Pa, prob, _ = _solve(vs, ms, opts.model, alt, k_alt, P, two_stage=False)
-    r, J, _, _ = _assemble(_Projector(opts.model), prob, ka[prob.free], Pa)
-    dof = J.shape[0] - J.shape[1]
-    rms_alt = float(np.sqrt(np.mean(np.sum(r.reshape(-1, 2) ** 2, axis=1))))
+    ka, Pa, prob, _ = _solve(vs, ms, opts.model, alt, k_alt, P, max_iter=30)
+    r, _, _ = _evaluate(prob, ka, Pa, jacobian=False)
+    dof = 2 * r.shape[0] - (int(prob.free.sum()) + 6 * len(vs))
+    rms_alt = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
     out: dict[str, Any] = {
         "compared": "k3 free" if opts.fix_k3 else "k3 fixed at 0",
         "rms_px": res.rms_px,

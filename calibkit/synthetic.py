@@ -164,8 +164,13 @@ class BoardRenderer:
         blur_sigma_px: float = 0.0,
         noise_sigma: float = 1.5,
         glare: bool = False,
+        clutter: bool = False,
     ) -> np.ndarray:
-        """An 8-bit grey image of the target at pose ``T_cam_target``."""
+        """An 8-bit grey image of the target at pose ``T_cam_target``.
+
+        ``clutter`` replaces the flat background by a random scene (smooth shading,
+        edges and blobs), which makes detection slower and harder as in real images.
+        """
         import cv2
 
         R, t = T_cam_target[:3, :3], T_cam_target[:3, 3]
@@ -184,7 +189,33 @@ class BoardRenderer:
         refl = cv2.remap(
             self.texture, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=-1.0
         )
-        img = np.where(refl < 0, background, black + (white - black) * refl).astype(np.float32)
+        if clutter:
+            H, W = refl.shape
+            bg = cv2.resize(
+                rng.uniform(50, 170, (9, 16)).astype(np.float32),
+                (W, H),
+                interpolation=cv2.INTER_CUBIC,
+            )
+            for _ in range(int(rng.integers(15, 30))):
+                x0, y0 = int(rng.integers(0, W)), int(rng.integers(0, H))
+                w_, h_ = int(rng.integers(W // 40, W // 6)), int(rng.integers(H // 40, H // 6))
+                val = float(rng.uniform(20, 235))
+                if rng.random() < 0.5:
+                    cv2.rectangle(bg, (x0, y0), (x0 + w_, y0 + h_), val, -1)
+                else:
+                    cv2.ellipse(
+                        bg,
+                        (x0, y0),
+                        (w_ // 2, h_ // 2),
+                        float(rng.uniform(0, 180)),
+                        0,
+                        360,
+                        val,
+                        -1,
+                    )
+            img = np.where(refl < 0, bg, black + (white - black) * refl).astype(np.float32)
+        else:
+            img = np.where(refl < 0, background, black + (white - black) * refl).astype(np.float32)
         if self.ss > 1:
             img = cv2.resize(
                 img, (self.camera.width, self.camera.height), interpolation=cv2.INTER_AREA
@@ -220,6 +251,7 @@ class IntrinsicsPreset:
     defocus_sigma_px: float = 3.5
     n_glare: int = 0
     n_partial: int = 0
+    clutter: bool = False
 
 
 _CAM_720 = CameraModel(
@@ -244,8 +276,16 @@ INTRINSICS_PRESETS: dict[str, IntrinsicsPreset] = {
     "clean": IntrinsicsPreset(camera=_CAM_720),
     # Wide-angle lens needing k3; some views defocused, glare on some, boards partly out of frame.
     "hard": IntrinsicsPreset(
-        camera=_CAM_WIDE, n_views=24, distance_m=(0.3, 0.75), n_defocused=3, n_glare=3, n_partial=6
+        camera=_CAM_WIDE,
+        n_views=24,
+        distance_m=(0.22, 0.5),
+        n_defocused=3,
+        n_glare=3,
+        n_partial=6,
+        clutter=True,
     ),
+    # Good views in a cluttered scene (detection cost as in real images).
+    "clutter": IntrinsicsPreset(camera=_CAM_720, clutter=True),
 }
 
 
@@ -288,7 +328,12 @@ def make_intrinsics_dataset(
         )
         blur = p.defocus_sigma_px if kind == "defocused" else p.blur_sigma_px
         img = renderer.render(
-            T, rng, blur_sigma_px=blur, noise_sigma=p.noise_sigma, glare=kind == "glare"
+            T,
+            rng,
+            blur_sigma_px=blur,
+            noise_sigma=p.noise_sigma,
+            glare=kind == "glare",
+            clutter=p.clutter,
         )
         name = f"view_{i:02d}"
         with atomic_path(out / "images" / f"{name}.{image_format}") as tmp:

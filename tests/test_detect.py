@@ -94,7 +94,7 @@ def test_partial_checkerboard_kept_with_local_ids(tmp_path, renderers):
         and obs.local_ids
         and obs.method == "checkerboard_sb_partial"
     )
-    assert 20 <= obs.n_points < CHECKER.n_points
+    assert 12 <= obs.n_points < CHECKER.n_points
     # The local lattice is a rigid, congruent copy of part of the board: distances agree.
     d_obs = np.linalg.norm(obs.object_points[:, None] - obs.object_points[None], axis=-1)
     all_truth = CAM.project(transform_points(T, CHECKER.object_points()))

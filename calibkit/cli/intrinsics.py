@@ -128,7 +128,7 @@ def intrinsics(
     )
     bar.close()
     mismatch = [f for f in det.failures if "inner corners, the spec says" in f.reason]
-    if mismatch:
+    if mismatch and not any(not v.local_ids for v in det.views):
         f = mismatch[0]
         raise InputError(
             f"{target_path}: wrong board size: in image {f.name} {f.reason}; fix inner_corners (inner corners, not squares)"
@@ -279,10 +279,11 @@ def synth() -> None:
 )
 @click.option(
     "--preset",
-    type=click.Choice(["clean", "hard"]),
+    type=click.Choice(["clean", "clutter", "hard"]),
     default="clean",
     show_default=True,
-    help="clean: good views of a 720p camera; hard: wide-angle lens, defocus, glare, partial boards.",
+    help="clean: good views of a 720p camera; clutter: the same in a cluttered scene; "
+    "hard: wide-angle lens, defocus, glare, partial boards, clutter.",
 )
 @click.option(
     "--views",
