@@ -94,12 +94,12 @@ def main() -> None:
                 cam = CameraModel.from_dict(truth["camera"])
                 t = np.array([cam.fx, cam.fy, cam.cx, cam.cy])
                 files = list_images(Path(d) / "images")
-                for name, fn in (
-                    ("opencv_classic", lambda: opencv_pipeline(files, False)),
-                    ("opencv_sb", lambda: opencv_pipeline(files, True)),
-                    ("calibkit", lambda: calibkit_pipeline(files)),
-                ):
-                    est = fn()
+                for name in errs:
+                    est = (
+                        calibkit_pipeline(files)
+                        if name == "calibkit"
+                        else opencv_pipeline(files, sb=name == "opencv_sb")
+                    )
                     errs[name].append(
                         float(np.mean(np.abs(est - t))) if est is not None else float("nan")
                     )

@@ -244,27 +244,23 @@ class CameraModel:
         stays monotonic (the inverse is unique inside it). ``inf`` when it never folds
         within 10 (84° off axis) for the Brown models; for fisheye, in terms of
         ``tan(θ)`` up to θ = 89.9°."""
-        if self.model == "fisheye":
-            k1, k2, k3, k4 = self.dist
+        fisheye = self.model == "fisheye"
+        k1, k2, k3, k4 = self.dist[:4]
 
-            def slope(th: np.ndarray) -> np.ndarray:
-                th2 = th * th
-                return 1 + th2 * (3 * k1 + th2 * (5 * k2 + th2 * (7 * k3 + th2 * 9 * k4)))
+        def slope(a: np.ndarray) -> np.ndarray:
+            """d(distorted radius)/d(angle or radius) along the x axis."""
+            if fisheye:
+                a2 = a * a
+                return 1 + a2 * (3 * k1 + a2 * (5 * k2 + a2 * (7 * k3 + a2 * 9 * k4)))
+            return self._distort_with_jacobian(a, np.zeros_like(a))[2]
 
-            lo_hi = (0.0, np.deg2rad(89.9))
-            to_radius = np.tan
-        else:
-
-            def slope(r: np.ndarray) -> np.ndarray:
-                return self._distort_with_jacobian(r, np.zeros_like(r))[2]
-
-            lo_hi = (0.0, 10.0)
-            to_radius = np.asarray
+        hi_end = float(np.deg2rad(89.9)) if fisheye else 10.0
+        to_radius = np.tan if fisheye else np.asarray
         # Coarse scan for the first fold, then bisection on the bracket.
-        grid = np.linspace(*lo_hi, 2001)
+        grid = np.linspace(0.0, hi_end, 2001)
         bad = np.nonzero(slope(grid) <= 0)[0]
         if not bad.size:
-            return float(to_radius(lo_hi[1])) if self.model == "fisheye" else float("inf")
+            return float(to_radius(hi_end)) if fisheye else float("inf")
         a, b = grid[bad[0] - 1], grid[bad[0]]
         for _ in range(40):
             m = 0.5 * (a + b)
