@@ -389,3 +389,103 @@ def synthetic_observations(
         )
         poses.append(T)
     return obs, poses
+
+
+# --------------------------------------------------------------------------- hand-eye
+
+
+#: Noise regimes of ``calibkit synth handeye`` (1σ per axis: rotation deg, translation mm).
+HANDEYE_REGIMES: dict[str, dict[str, tuple[float, float]]] = {
+    # A precise arm; the board pose from the image is the noisy part.
+    "camera-noise": {"robot": (0.005, 0.05), "camera": (0.15, 0.8)},
+    # A compliant or poorly calibrated arm; the board pose is good.
+    "robot-noise": {"robot": (0.1, 1.0), "camera": (0.02, 0.1)},
+}
+
+
+def _perturb(
+    T: np.ndarray, rng: np.random.Generator, rot_deg: float, trans_mm: float
+) -> np.ndarray:
+    """Right-multiply by a random small motion: rotation ~ N(0, rot_deg²) per axis, translation ~ N(0, trans_mm²)."""
+    d = make_transform(
+        matrix_from_rotvec(np.radians(rot_deg) * rng.normal(size=3)),
+        1e-3 * trans_mm * rng.normal(size=3),
+    )
+    return T @ d
+
+
+def synth_handeye_stations(
+    setup: str,
+    n_stations: int,
+    rng: np.random.Generator,
+    *,
+    robot_noise: tuple[float, float] = (0.0, 0.0),
+    camera_noise: tuple[float, float] = (0.0, 0.0),
+    X: np.ndarray | None = None,
+    Z: np.ndarray | None = None,
+    distance_m: tuple[float, float] = (0.35, 0.7),
+    tilt_deg: tuple[float, float] = (5.0, 40.0),
+) -> tuple[list[Any], dict[str, Any]]:
+    """Stations with known X and Z and chosen noise (1σ per axis: (deg, mm)).
+
+    eye-in-hand: the board lies on the table (``Z = T_base_target``), the camera on the
+    flange looks at it from random viewpoints. eye-to-hand: the camera is fixed
+    (``X = T_base_cam``), the board on the flange is shown to it in random poses.
+    Robot noise perturbs ``T_base_ee``, camera noise ``T_cam_target``.
+    """
+    from calibkit.handeye import Station
+
+    if setup == "eye-in-hand":
+        X = (
+            X
+            if X is not None
+            else make_transform(
+                matrix_from_rotvec([0.02, -0.03, np.pi / 2]), [0.045, -0.032, 0.061]
+            )
+        )
+        Z = (
+            Z
+            if Z is not None
+            else make_transform(matrix_from_rotvec([np.pi, 0.0, 0.3]), [0.55, 0.05, 0.02])
+        )
+    else:
+        X = (
+            X
+            if X is not None
+            else make_transform(matrix_from_rotvec([-1.1, -1.1, 1.3]), [0.95, -0.05, 0.48])
+        )
+        Z = (
+            Z
+            if Z is not None
+            else make_transform(matrix_from_rotvec([0.1, -0.05, 0.4]), [0.01, -0.02, 0.06])
+        )
+    stations, truth_poses = [], []
+    for k in range(n_stations):
+        axis = rng.normal(size=2)
+        axis = np.array([*axis / np.linalg.norm(axis), 0.0])
+        R = matrix_from_rotvec(axis * np.radians(rng.uniform(*tilt_deg))) @ matrix_from_rotvec(
+            [0, 0, rng.uniform(-np.pi, np.pi)]
+        )
+        t = np.array([rng.uniform(-0.08, 0.08), rng.uniform(-0.06, 0.06), rng.uniform(*distance_m)])
+        T_cam_target = make_transform(R, t)
+        if setup == "eye-in-hand":
+            T_base_ee = Z @ np.linalg.inv(T_cam_target) @ np.linalg.inv(X)
+        else:
+            T_base_ee = X @ T_cam_target @ np.linalg.inv(Z)
+        truth_poses.append((T_base_ee, T_cam_target))
+        stations.append(
+            Station(
+                id=f"st{k:02d}",
+                T_base_ee=_perturb(T_base_ee, rng, *robot_noise),
+                T_cam_target=_perturb(T_cam_target, rng, *camera_noise),
+            )
+        )
+    truth = {
+        "setup": setup,
+        "X": X,
+        "Z": Z,
+        "robot_noise_deg_mm": robot_noise,
+        "camera_noise_deg_mm": camera_noise,
+        "true_poses": truth_poses,
+    }
+    return stations, truth

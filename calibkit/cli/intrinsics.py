@@ -319,3 +319,12 @@ def synth_intrinsics(
             tmp, spec, np.random.default_rng(seed), preset=preset, n_views=n_views
         )
     click.echo(f"wrote {len(truth['views'])} views to {out_dir} (truth in {out_dir}/truth.yaml)")
+
+
+def _register_synth() -> None:
+    from calibkit.cli.handeye import synth_handeye
+
+    synth.add_command(synth_handeye)
+
+
+_register_synth()

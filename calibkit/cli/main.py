@@ -30,6 +30,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     ),
     "demo": ("calibkit.cli.demo", "demo", "Run the end-to-end demo on embedded synthetic data."),
     "fk": ("calibkit.cli.kinematics", "fk", "Forward kinematics: joint values -> T_base_ee."),
+    "handeye": (
+        "calibkit.cli.handeye",
+        "handeye",
+        "Hand-eye calibration (eye-in-hand / eye-to-hand).",
+    ),
     "inspect": ("calibkit.cli.inspect", "inspect", "Pretty-print and check a calibkit file."),
     "intrinsics": (
         "calibkit.cli.intrinsics",

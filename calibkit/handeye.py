@@ -1,0 +1,755 @@
+"""Hand-eye calibration: eye-in-hand (``T_ee_cam``) and eye-to-hand (``T_base_cam``).
+
+Every station gives a robot pose ``T_base_ee`` and a board pose ``T_cam_target``.
+Both setups are written as one equation per station with a constant right side,
+
+* eye-in-hand: ``T_base_ee · X · T_cam_target = Z`` with ``X = T_ee_cam``, ``Z = T_base_target``;
+* eye-to-hand: ``T_ee_base · X · T_cam_target = Z`` with ``X = T_base_cam``, ``Z = T_ee_target``,
+
+i.e. ``M_i X N_i = Z``. Pairs of stations give the classic ``A X = X B`` with
+``A = M_j⁻¹ M_i`` and ``B = N_j N_i⁻¹``.
+
+Solvers (``method``):
+
+* ``tsai`` — Tsai & Lenz (1989) from the paper: modified Rodrigues vectors, rotation by
+  linear least squares, then translation by linear least squares; over all pairs.
+* ``lsq`` — least-squares ``AX = XB``: rotation as the quaternion eigen-solution of
+  ``Σ‖q_A ⊗ q_X − q_X ⊗ q_B‖²``, translation by linear least squares, then iterative
+  refinement of ``Σ‖A_i X − X B_i‖_F²`` on SE(3).
+* ``azb`` (default for pose input) — robot-world-hand-eye: X and Z estimated together
+  from the absolute poses, minimising ``Σ ‖log(Z⁻¹ M_i X N_i)‖²`` with rotation and
+  translation weighted by their noise levels, which are re-estimated from the residuals
+  (variance components) until they settle.
+* ``cv-tsai``, ``park``, ``horaud``, ``andreff``, ``daniilidis`` — OpenCV's
+  ``calibrateHandEye`` for comparison.
+
+Before solving, the motion set is diagnosed (too few stations, small rotations, all
+rotation axes parallel, rotations near 180°) and stations whose motions contradict the
+others are removed by a consensus test on the screw invariants (rotation angle and
+translation along the screw axis are the same for ``A`` and ``B`` whatever X is).
+After solving: per-station residuals, covariance of X, leave-one-out verification.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from calibkit.errors import DegenerateError, InputError
+from calibkit.geometry import (
+    average_transforms,
+    check_transform,
+    invert_transform,
+    make_transform,
+    matrix_from_rotvec,
+    quat_xyzw_from_matrix,
+    rotation_angle,
+    rotvec_from_matrix,
+    skew,
+    transform_distance,
+)
+
+__all__ = [
+    "METHODS",
+    "SETUPS",
+    "HandEyeResult",
+    "Station",
+    "calibrate_handeye",
+    "diagnose_motions",
+]
+
+log = logging.getLogger(__name__)
+
+SETUPS = ("eye-in-hand", "eye-to-hand")
+OPENCV_METHODS = {
+    "cv-tsai": "CALIB_HAND_EYE_TSAI",
+    "park": "CALIB_HAND_EYE_PARK",
+    "horaud": "CALIB_HAND_EYE_HORAUD",
+    "andreff": "CALIB_HAND_EYE_ANDREFF",
+    "daniilidis": "CALIB_HAND_EYE_DANIILIDIS",
+}
+METHODS = ("azb", "lsq", "tsai", *OPENCV_METHODS)
+
+
+def frame_names(setup: str) -> tuple[str, str]:
+    """Names of X and Z for a setup: ``("T_ee_cam", "T_base_target")`` or ``("T_base_cam", "T_ee_target")``."""
+    return (
+        ("T_ee_cam", "T_base_target") if setup == "eye-in-hand" else ("T_base_cam", "T_ee_target")
+    )
+
+
+@dataclass(frozen=True)
+class Station:
+    """One robot pose and the board pose seen at it."""
+
+    id: str
+    T_base_ee: np.ndarray
+    T_cam_target: np.ndarray
+
+
+# --------------------------------------------------------------------------- equations
+
+
+def _MN(setup: str, stations: Sequence[Station]) -> tuple[np.ndarray, np.ndarray]:
+    if setup not in SETUPS:
+        raise InputError(f"unknown setup {setup!r}; use eye-in-hand or eye-to-hand")
+    M = np.array([s.T_base_ee for s in stations])
+    if setup == "eye-to-hand":
+        M = invert_transform(M)
+    N = np.array([s.T_cam_target for s in stations])
+    return M, N
+
+
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    i, j = np.triu_indices(n, 1)
+    return i, j
+
+
+def _AB(
+    M: np.ndarray, N: np.ndarray, i: np.ndarray, j: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    A = invert_transform(M[j]) @ M[i]
+    B = N[j] @ invert_transform(N[i])
+    return A, B
+
+
+# --------------------------------------------------------------------------- diagnostics
+
+
+@dataclass
+class MotionDiagnostics:
+    n_stations: int
+    max_rotation_deg: float
+    axis_singular_values: list[float]
+    condition: float
+    weakest_axis_cam: list[float]
+    n_pairs_near_180: int
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "n_stations": self.n_stations,
+            "max_relative_rotation_deg": self.max_rotation_deg,
+            "rotation_axis_singular_values": self.axis_singular_values,
+            "condition": self.condition,
+            "weakest_rotation_axis_cam": self.weakest_axis_cam,
+            "pairs_near_180_deg": self.n_pairs_near_180,
+            "warnings": self.warnings,
+        }
+
+
+def _axis_name(v: np.ndarray) -> str:
+    k = int(np.argmax(np.abs(v)))
+    return "xyz"[k] if abs(v[k]) > 0.8 else f"[{v[0]:.2f}, {v[1]:.2f}, {v[2]:.2f}]"
+
+
+def diagnose_motions(
+    setup: str, stations: Sequence[Station], *, ids: Sequence[str] | None = None
+) -> MotionDiagnostics:
+    """Check that the stations can determine X; raise :class:`DegenerateError` with a remedy
+    when they cannot, and warn when they barely can."""
+    n = len(stations)
+    names = ", ".join(s.id for s in stations)
+    if n < 3:
+        raise DegenerateError(
+            f"hand-eye calibration needs at least 3 stations, got {n} ({names}); record more stations"
+        )
+    M, N = _MN(setup, stations)
+    i, j = _pairs(n)
+    _, B = _AB(M, N, i, j)
+    w = rotvec_from_matrix(B[:, :3, :3])  # camera-frame rotation vectors of the motions
+    ang = np.linalg.norm(w, axis=1)
+    max_deg = float(np.degrees(ang.max()))
+    if max_deg < 3.0:
+        raise DegenerateError(
+            f"the stations differ by pure translation (largest relative rotation {max_deg:.2f}°): the hand-eye rotation "
+            "is undetermined; add stations rotated by 30° or more about two different axes"
+        )
+    # Spread of rotation axes: singular values of the stacked unit axes, weighted by sin(angle)
+    u = w / np.maximum(ang, 1e-12)[:, None]
+    wt = np.sin(np.minimum(ang, np.pi - 1e-9))
+    _sv_u, sv, Vt = np.linalg.svd(u * wt[:, None], full_matrices=False)
+    sv = sv / np.sqrt(max(len(u), 1))
+    cond = float(sv[0] / max(sv[1], 1e-12))
+    weakest = Vt[-1]
+    if sv[1] < 0.02 * sv[0]:
+        raise DegenerateError(
+            f"all relative rotations are about one axis (camera-frame axis {_axis_name(Vt[0])}; stations {names}): "
+            f"X is undetermined along it; add stations rotated about the camera's {_axis_name(Vt[1])} axis by 30° or more"
+        )
+    warnings = []
+    if sv[2] < 0.15 * sv[0] or sv[1] < 0.15 * sv[0]:
+        warnings.append(
+            f"poorly conditioned motions (rotation-axis spread {sv[0]:.2f}/{sv[1]:.2f}/{sv[2]:.2f}): "
+            f"add stations rotated about the camera's {_axis_name(weakest)} axis by 30° or more"
+        )
+    near = int(np.sum(ang > np.radians(170)))
+    if near:
+        warnings.append(
+            f"{near} station pairs differ by more than 170° (screw axis ill-defined); they are left out of the closed forms"
+        )
+    if max_deg < 20:
+        warnings.append(
+            f"largest relative rotation is {max_deg:.1f}°: rotations of 30–90° between stations determine X far better"
+        )
+    if n < 8:
+        warnings.append(f"only {n} stations; 15–30 make the estimate and its verification reliable")
+    return MotionDiagnostics(
+        n, max_deg, [float(x) for x in sv], cond, [float(x) for x in weakest], near, warnings
+    )
+
+
+def consensus_outliers(
+    setup: str,
+    stations: Sequence[Station],
+    *,
+    k: float = 4.0,
+    angle_floor_deg: float = 0.3,
+    pitch_floor_mm: float = 3.0,
+) -> tuple[list[int], dict[str, np.ndarray]]:
+    """Stations whose motions violate the screw invariants of the others.
+
+    For every pair the rotation angles of ``A`` and ``B`` agree, and so do the
+    translations along their screw axes, whatever X is. A station whose median
+    disagreement with the others exceeds ``k`` robust σ (and the floors) is removed,
+    worst first, until none is left. Returns the removed indices and the per-station
+    median disagreements (deg, mm) before removal.
+    """
+    n = len(stations)
+    M, N = _MN(setup, stations)
+    i, j = _pairs(n)
+    A, B = _AB(M, N, i, j)
+    wa, wb = rotvec_from_matrix(A[:, :3, :3]), rotvec_from_matrix(B[:, :3, :3])
+    ta, tb = np.linalg.norm(wa, axis=1), np.linalg.norm(wb, axis=1)
+    e_ang = np.degrees(np.abs(ta - tb))
+    ok = (ta > np.radians(5)) & (ta < np.radians(175))
+    na = wa / np.maximum(ta, 1e-12)[:, None]
+    nb = wb / np.maximum(tb, 1e-12)[:, None]
+    e_pitch = 1000 * np.abs(
+        np.einsum("ij,ij->i", na, A[:, :3, 3]) - np.einsum("ij,ij->i", nb, B[:, :3, 3])
+    )
+    e_pitch[~ok] = np.nan
+    active = list(range(n))
+    removed: list[int] = []
+    med_a0 = med_p0 = None
+    while len(active) > 3:
+        act = np.zeros(n, bool)
+        act[active] = True
+        pm = act[i] & act[j]
+        ea, ep = e_ang[pm], e_pitch[pm]
+        sa = max(1.4826 * np.nanmedian(ea), angle_floor_deg / k)
+        sp = (
+            max(1.4826 * np.nanmedian(ep), pitch_floor_mm / k)
+            if np.any(np.isfinite(ep))
+            else np.inf
+        )
+        med_a = np.full(n, np.nan)
+        med_p = np.full(n, np.nan)
+        for s in active:
+            sel = pm & ((i == s) | (j == s))
+            med_a[s] = np.nanmedian(e_ang[sel])
+            med_p[s] = np.nanmedian(e_pitch[sel]) if np.any(np.isfinite(e_pitch[sel])) else 0.0
+        if med_a0 is None:
+            med_a0, med_p0 = med_a.copy(), med_p.copy()
+        score = np.fmax(med_a / sa, med_p / sp)  # NaN only for removed stations
+        worst = int(np.argmax(np.where(act & np.isfinite(score), score, -np.inf)))
+        if score[worst] <= k:
+            break
+        removed.append(worst)
+        active.remove(worst)
+    assert med_a0 is not None and med_p0 is not None
+    return removed, {"angle_deg": med_a0, "pitch_mm": med_p0}
+
+
+# --------------------------------------------------------------------------- closed forms
+
+
+def _tsai_lenz(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Tsai & Lenz (1989): with modified Rodrigues vectors P = 2 sin(θ/2) n of the motions,
+    ``skew(P_A + P_B) P'_X = P_B − P_A`` gives ``P'_X`` (= tan(θ_X/2) n_X up to scale 1/2)
+    by least squares; then ``(R_A − I) t_X = R_X t_B − t_A``."""
+    qa, qb = quat_xyzw_from_matrix(A[:, :3, :3]), quat_xyzw_from_matrix(B[:, :3, :3])
+    Pa, Pb = 2 * qa[:, :3], 2 * qb[:, :3]  # 2 sin(θ/2) n (w >= 0)
+    S = skew(Pa + Pb).reshape(-1, 3)
+    Pp = np.linalg.lstsq(S, (Pb - Pa).reshape(-1), rcond=None)[0]
+    Pc = 2 * Pp / np.sqrt(1 + Pp @ Pp)
+    n2 = Pc @ Pc
+    R = (1 - n2 / 2) * np.eye(3) + 0.5 * (np.outer(Pc, Pc) + np.sqrt(max(4 - n2, 0.0)) * skew(Pc))
+    return make_transform(R, _translation_lsq(A, B, R))
+
+
+def _translation_lsq(A: np.ndarray, B: np.ndarray, R: np.ndarray) -> np.ndarray:
+    C = (A[:, :3, :3] - np.eye(3)).reshape(-1, 3)
+    d = (np.einsum("ij,nj->ni", R, B[:, :3, 3]) - A[:, :3, 3]).reshape(-1)
+    return np.linalg.lstsq(C, d, rcond=None)[0]
+
+
+def _quat_left(q: np.ndarray) -> np.ndarray:
+    """L(q) with q ⊗ p = L(q) p, quaternions [x, y, z, w]."""
+    x, y, z, w = q.T
+    return np.stack(
+        [
+            np.stack([w, -z, y, x], -1),
+            np.stack([z, w, -x, y], -1),
+            np.stack([-y, x, w, z], -1),
+            np.stack([-x, -y, -z, w], -1),
+        ],
+        axis=-2,
+    )
+
+
+def _quat_right(q: np.ndarray) -> np.ndarray:
+    """R(q) with p ⊗ q = R(q) p, quaternions [x, y, z, w]."""
+    x, y, z, w = q.T
+    return np.stack(
+        [
+            np.stack([w, z, -y, x], -1),
+            np.stack([-z, w, x, y], -1),
+            np.stack([y, -x, w, z], -1),
+            np.stack([-x, -y, -z, w], -1),
+        ],
+        axis=-2,
+    )
+
+
+def _lsq_closed(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Quaternion eigen-solution of the rotation, then translation by linear least squares."""
+    qa, qb = quat_xyzw_from_matrix(A[:, :3, :3]), quat_xyzw_from_matrix(B[:, :3, :3])
+    D = _quat_left(qa) - _quat_right(qb)
+    _vals, vecs = np.linalg.eigh(np.einsum("nki,nkj->ij", D, D))
+    from calibkit.geometry import matrix_from_quat_xyzw
+
+    R = matrix_from_quat_xyzw(vecs[:, 0])
+    return make_transform(R, _translation_lsq(A, B, R))
+
+
+def _refine_axxb(A: np.ndarray, B: np.ndarray, X0: np.ndarray) -> np.ndarray:
+    """Iterative minimisation of ``Σ‖A_i X − X B_i‖_F²`` over X ∈ SE(3) (local rotation vector)."""
+    from scipy.optimize import least_squares
+
+    def X_of(p: np.ndarray) -> np.ndarray:
+        return make_transform(X0[:3, :3] @ matrix_from_rotvec(p[:3]), X0[:3, 3] + p[3:])
+
+    def res(p: np.ndarray) -> np.ndarray:
+        X = X_of(p)
+        return (A @ X - X @ B)[:, :3, :].reshape(-1)
+
+    sol = least_squares(res, np.zeros(6), method="lm", xtol=1e-14, ftol=1e-14)
+    return X_of(sol.x)
+
+
+def _opencv(setup: str, stations: Sequence[Station], method: str) -> np.ndarray:
+    import cv2
+
+    T_be = np.array([s.T_base_ee for s in stations])
+    if setup == "eye-to-hand":
+        T_be = invert_transform(T_be)
+    N = np.array([s.T_cam_target for s in stations])
+    R, t = cv2.calibrateHandEye(
+        [m[:3, :3] for m in T_be],
+        [m[:3, 3] for m in T_be],
+        [m[:3, :3] for m in N],
+        [m[:3, 3] for m in N],
+        method=getattr(cv2, OPENCV_METHODS[method]),
+    )
+    return make_transform(np.asarray(R), np.asarray(t).reshape(3))
+
+
+# --------------------------------------------------------------------------- AX = ZB
+
+
+def _Z_from_X(M: np.ndarray, N: np.ndarray, X: np.ndarray) -> np.ndarray:
+    return average_transforms(M @ X @ N)
+
+
+def _pose_residuals(
+    M: np.ndarray, N: np.ndarray, X: np.ndarray, Z: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-station rotation (rad, 3) and translation (m, 3) of ``Z⁻¹ M_i X N_i``."""
+    E = invert_transform(Z) @ M @ X @ N
+    return rotvec_from_matrix(E[:, :3, :3]), E[:, :3, 3]
+
+
+def _robot_M(setup: str, T_base_ee: np.ndarray) -> np.ndarray:
+    return T_base_ee if setup == "eye-in-hand" else invert_transform(T_base_ee)
+
+
+def _small(p: np.ndarray) -> np.ndarray:
+    """Transforms (..., 4, 4) from small-motion 6-vectors [rotation vector (rad), translation (m)]."""
+    return make_transform(matrix_from_rotvec(p[..., :3]), p[..., 3:6])
+
+
+def _refine_azb(
+    setup: str,
+    T_base_ee: np.ndarray,
+    N: np.ndarray,
+    X0: np.ndarray,
+    Z0: np.ndarray,
+    *,
+    max_rounds: int = 6,
+    sig0: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Joint X, Z as an errors-in-variables maximum-likelihood problem.
+
+    Unknowns: X, Z and a small correction ``D_i`` of every robot pose
+    (``T_base_ee,true = T_base_ee,meas · D_i``). Residuals: the board pose predicted
+    through the chain vs the measured one (camera noise σ_cam), and the corrections
+    themselves (robot-noise prior σ_robot). The four noise levels (rotation and
+    translation of each) are re-estimated from the residuals by variance-component
+    estimation (residual sum of squares over the group's redundancy) until they settle,
+    so neither source has to be known in advance.
+    """
+    from scipy.optimize import least_squares
+    from scipy.sparse import lil_matrix
+
+    n = len(N)
+    # robot rot, robot trans, camera rot, camera trans (rad, m)
+    sig = (
+        np.array([np.radians(0.05), 0.5e-3, np.radians(0.05), 0.5e-3])
+        if sig0 is None
+        else np.asarray(sig0, float)
+    )
+
+    def unpack(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        X = X0 @ _small(p[0:6])
+        Z = Z0 @ _small(p[6:12])
+        return X, Z, p[12:].reshape(n, 6)
+
+    def raw(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        X, Z, d = unpack(p)
+        M = _robot_M(setup, T_base_ee @ _small(d))
+        N_pred = invert_transform(X) @ invert_transform(M) @ Z
+        E = invert_transform(N_pred) @ N
+        return np.concatenate([rotvec_from_matrix(E[:, :3, :3]), E[:, :3, 3]], axis=1), d
+
+    def res(p: np.ndarray, s: np.ndarray) -> np.ndarray:
+        ec, d = raw(p)
+        return np.concatenate(
+            [
+                (ec[:, :3] / s[2]).ravel(),
+                (ec[:, 3:] / s[3]).ravel(),
+                (d[:, :3] / s[0]).ravel(),
+                (d[:, 3:] / s[1]).ravel(),
+            ]
+        )
+
+    # Sparsity: camera residuals of station i depend on X, Z and D_i; priors on D_i only.
+    S = lil_matrix((12 * n, 12 + 6 * n), dtype=int)
+    for i in range(n):
+        for rows in (slice(3 * i, 3 * i + 3), slice(3 * n + 3 * i, 3 * n + 3 * i + 3)):
+            S[rows, 0:12] = 1
+            S[rows, 12 + 6 * i : 18 + 6 * i] = 1
+        S[6 * n + 3 * i : 6 * n + 3 * i + 3, 12 + 6 * i : 15 + 6 * i] = 1
+        S[9 * n + 3 * i : 9 * n + 3 * i + 3, 15 + 6 * i : 18 + 6 * i] = 1
+    p = np.zeros(12 + 6 * n)
+    sol = None
+    groups = [
+        slice(6 * n, 9 * n),
+        slice(9 * n, 12 * n),
+        slice(0, 3 * n),
+        slice(3 * n, 6 * n),
+    ]  # same order as sig
+    for _ in range(max_rounds):
+        sol = least_squares(
+            res,
+            p,
+            jac_sparsity=S,
+            args=(sig,),
+            method="trf",
+            x_scale="jac",
+            xtol=1e-10,
+            ftol=1e-10,
+            gtol=1e-10,
+        )
+        p = sol.x
+        J = sol.jac.toarray()
+        r = sol.fun
+        # Redundancy of each residual group: Σ (1 − h_ii), h = diag(J (JᵀJ)⁻¹ Jᵀ).
+        try:
+            h = np.einsum("ij,jk,ik->i", J, np.linalg.pinv(J.T @ J), J)
+        except np.linalg.LinAlgError:
+            break
+        new = sig.copy()
+        for k, g in enumerate(groups):
+            red = float(np.sum(1 - h[g]))
+            if red > 0.5:
+                new[k] = sig[k] * np.sqrt(float(np.sum(r[g] ** 2)) / red)
+        floor = np.array([np.radians(1e-5), 1e-7, np.radians(1e-5), 1e-7])
+        new = np.maximum(new, floor)
+        done = np.all(np.abs(new / sig - 1) < 0.05)
+        sig = new
+        if done:
+            break
+    assert sol is not None
+    X, Z, _ = unpack(p)
+    J = sol.jac.toarray()
+    try:
+        cov = np.linalg.inv(J.T @ J)[:12, :12]
+    except np.linalg.LinAlgError:
+        cov = np.full((12, 12), np.nan)
+    return (
+        X,
+        Z,
+        {
+            "sigma_robot_rot_deg": float(np.degrees(sig[0])),
+            "sigma_robot_trans_mm": float(1000 * sig[1]),
+            "sigma_camera_rot_deg": float(np.degrees(sig[2])),
+            "sigma_camera_trans_mm": float(1000 * sig[3]),
+            "covariance": cov,
+        },
+    )
+
+
+# --------------------------------------------------------------------------- result
+
+
+@dataclass
+class HandEyeResult:
+    """A hand-eye solution with its residuals, uncertainty and verification."""
+
+    setup: str
+    method: str
+    X: np.ndarray
+    Z: np.ndarray
+    station_ids: list[str]
+    excluded: list[dict[str, Any]]
+    residuals: list[dict[str, Any]]
+    rms_translation_mm: float
+    rms_rotation_deg: float
+    std_translation_mm: list[float] | None
+    std_rotation_deg: list[float] | None
+    verification: dict[str, Any]
+    diagnostics: dict[str, Any]
+    warnings: list[str]
+    noise: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def names(self) -> tuple[str, str]:
+        return frame_names(self.setup)
+
+    def to_dict(self) -> dict[str, Any]:
+        from calibkit import __version__
+
+        xn, zn = self.names
+
+        def tf(T: np.ndarray, parent: str, child: str) -> dict[str, Any]:
+            return {
+                "parent_frame": parent,
+                "child_frame": child,
+                "translation_m": T[:3, 3].tolist(),
+                "quaternion_xyzw": quat_xyzw_from_matrix(T[:3, :3]).tolist(),
+                "matrix": T.tolist(),
+            }
+
+        what = (
+            "camera pose in the flange frame (camera on the flange)"
+            if self.setup == "eye-in-hand"
+            else "camera pose in the robot base frame (fixed camera)"
+        )
+        fixed = (
+            "board pose in the robot base frame"
+            if self.setup == "eye-in-hand"
+            else "board pose in the flange frame (board on the flange)"
+        )
+        return {
+            "kind": "handeye",
+            "calibkit_version": __version__,
+            "setup": self.setup,
+            "description": f"{xn}: {what}; {zn}: {fixed}",
+            "method": self.method,
+            xn: tf(self.X, *xn[2:].split("_", 1)),
+            zn: tf(self.Z, *zn[2:].split("_", 1)),
+            "uncertainty_1sigma": {
+                "translation_mm": self.std_translation_mm,
+                "rotation_deg": self.std_rotation_deg,
+                "note": "from the covariance of the joint X, Z refinement (noise levels estimated from the residuals)",
+            },
+            "residual_rms": {
+                "translation_mm": self.rms_translation_mm,
+                "rotation_deg": self.rms_rotation_deg,
+            },
+            "noise_estimate": self.noise,
+            "stations": self.residuals,
+            "excluded_stations": self.excluded,
+            "verification": self.verification,
+            "diagnostics": self.diagnostics,
+            "warnings": self.warnings,
+        }
+
+
+def calibrate_handeye(
+    stations: Sequence[Station],
+    *,
+    setup: str,
+    method: str = "azb",
+    reject_outliers: bool = True,
+    verify: bool = True,
+) -> HandEyeResult:
+    """Solve hand-eye for ``stations``; see the module docstring.
+
+    Raises
+    ------
+    DegenerateError
+        Fewer than 3 stations, pure translation, all rotations about one axis.
+    InputError
+        Unknown setup or method, non-rigid poses, duplicate ids.
+    """
+    if method not in METHODS:
+        raise InputError(f"unknown hand-eye method {method!r}; use one of {', '.join(METHODS)}")
+    ids = [s.id for s in stations]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise InputError(f"duplicate station ids: {', '.join(dup)}")
+    for s in stations:
+        check_transform(s.T_base_ee, source=f"station {s.id}: T_base_ee")
+        check_transform(s.T_cam_target, source=f"station {s.id}: T_cam_target")
+    diag = diagnose_motions(setup, stations)
+    excluded: list[dict[str, Any]] = []
+    use = list(stations)
+    if reject_outliers and len(stations) >= 6:
+        removed, med = consensus_outliers(setup, stations)
+        for r in removed:
+            excluded.append(
+                {
+                    "id": stations[r].id,
+                    "reason": "motions inconsistent with the other stations (screw-invariant consensus)",
+                    "median_angle_mismatch_deg": float(med["angle_deg"][r]),
+                    "median_pitch_mismatch_mm": float(med["pitch_mm"][r]),
+                }
+            )
+        use = [s for k, s in enumerate(stations) if k not in removed]
+        if removed:
+            diag = diagnose_motions(setup, use)
+    X, Z, info = _solve(setup, use, method)
+    M, N = _MN(setup, use)
+    er, et = _pose_residuals(M, N, X, Z)
+    res_mm, res_deg = 1000 * np.linalg.norm(et, axis=1), np.degrees(np.linalg.norm(er, axis=1))
+    residuals = [
+        {"id": s.id, "translation_mm": float(a), "rotation_deg": float(b)}
+        for s, a, b in zip(use, res_mm, res_deg, strict=True)
+    ]
+    std_t = std_r = None
+    cov = info.get("covariance")
+    if cov is not None and np.all(np.isfinite(cov)):
+        std_r = [float(v) for v in np.degrees(np.sqrt(np.diag(cov)[0:3]))]
+        std_t = [float(v) for v in 1000 * np.sqrt(np.diag(cov)[3:6])]
+    verification = (
+        _leave_one_out(setup, use, method, X, Z, info) if verify and len(use) >= 4 else {}
+    )
+    warnings = list(diag.warnings)
+    if excluded:
+        warnings.append(
+            f"{len(excluded)} station(s) excluded as inconsistent: "
+            + ", ".join(e["id"] for e in excluded)
+        )
+    return HandEyeResult(
+        setup=setup,
+        method=method,
+        X=X,
+        Z=Z,
+        station_ids=[s.id for s in use],
+        excluded=excluded,
+        residuals=residuals,
+        rms_translation_mm=float(np.sqrt(np.mean(res_mm**2))),
+        rms_rotation_deg=float(np.sqrt(np.mean(res_deg**2))),
+        std_translation_mm=std_t,
+        std_rotation_deg=std_r,
+        verification=verification,
+        diagnostics=diag.to_dict(),
+        warnings=warnings,
+        noise={k: float(v) for k, v in info.items() if k.startswith("sigma")},
+    )
+
+
+def _solve(
+    setup: str, stations: Sequence[Station], method: str
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    M, N = _MN(setup, stations)
+    i, j = _pairs(len(stations))
+    A, B = _AB(M, N, i, j)
+    ang = rotation_angle(A[:, :3, :3])
+    good = (ang > np.radians(2)) & (ang < np.radians(170))
+    if good.sum() >= 2:
+        A, B = A[good], B[good]
+    info: dict[str, Any] = {}
+    if method in OPENCV_METHODS:
+        X = _opencv(setup, stations, method)
+    elif method == "tsai":
+        X = _tsai_lenz(A, B)
+    elif method == "lsq":
+        X = _refine_axxb(A, B, _lsq_closed(A, B))
+    else:  # azb
+        X0 = _refine_axxb(A, B, _lsq_closed(A, B))
+        T_be = np.array([s.T_base_ee for s in stations])
+        X, Z, info = _refine_azb(setup, T_be, N, X0, _Z_from_X(M, N, X0))
+        return X, Z, info
+    return X, _Z_from_X(M, N, X), info
+
+
+def _leave_one_out(
+    setup: str,
+    stations: Sequence[Station],
+    method: str,
+    X: np.ndarray,
+    Z: np.ndarray,
+    info: dict[str, Any],
+) -> dict[str, Any]:
+    """Hold each station out, solve on the rest, predict its board pose through the chain.
+
+    For ``azb`` each held-out solve starts from the full solution with the full
+    solution's noise levels (one weighted refinement), which gives the same answer as a
+    cold solve at a fraction of the cost."""
+    out = []
+    for k, s in enumerate(stations):
+        rest = [t for m, t in enumerate(stations) if m != k]
+        try:
+            if method == "azb" and "sigma_robot_rot_deg" in info:
+                _, Nr = _MN(setup, rest)
+                sig = np.array(
+                    [
+                        np.radians(info["sigma_robot_rot_deg"]),
+                        info["sigma_robot_trans_mm"] / 1000,
+                        np.radians(info["sigma_camera_rot_deg"]),
+                        info["sigma_camera_trans_mm"] / 1000,
+                    ]
+                )
+                Xk, Zk, _ = _refine_azb(
+                    setup, np.array([t.T_base_ee for t in rest]), Nr, X, Z, max_rounds=1, sig0=sig
+                )
+            else:
+                Xk, Zk, _ = _solve(setup, rest, method)
+        except (DegenerateError, np.linalg.LinAlgError):
+            continue
+        M, _ = _MN(setup, [s])
+        N_pred = invert_transform(Xk) @ invert_transform(M[0]) @ Zk
+        mm, deg = transform_distance(N_pred, s.T_cam_target)
+        out.append({"id": s.id, "position_mm": float(mm), "rotation_deg": float(deg)})
+    if not out:
+        return {}
+    p = np.array([o["position_mm"] for o in out])
+    r = np.array([o["rotation_deg"] for o in out])
+    M, N = _MN(setup, stations)
+    Zi = M @ X @ N
+    zmm, zdeg = transform_distance(Zi, Z[None])
+    return {
+        "method": "leave-one-out: board pose predicted through the chain vs measured",
+        "stations": out,
+        "position_mm": {
+            "mean": float(p.mean()),
+            "median": float(np.median(p)),
+            "max": float(p.max()),
+        },
+        "rotation_deg": {
+            "mean": float(r.mean()),
+            "median": float(np.median(r)),
+            "max": float(r.max()),
+        },
+        "fixed_transform_spread": {
+            "translation_mm_rms": float(np.sqrt(np.mean(zmm**2))),
+            "rotation_deg_rms": float(np.sqrt(np.mean(zdeg**2))),
+        },
+    }

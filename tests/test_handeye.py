@@ -1,0 +1,235 @@
+"""Hand-eye: every solver against synthetic truth, diagnostics, consensus outliers, verification, CLI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+from calibkit.errors import DegenerateError
+from calibkit.geometry import make_transform, matrix_from_rotvec, transform_distance
+from calibkit.handeye import METHODS, Station, calibrate_handeye, diagnose_motions
+from calibkit.io import read_yaml
+from calibkit.synthetic import HANDEYE_REGIMES, synth_handeye_stations
+
+SETUPS = ["eye-in-hand", "eye-to-hand"]
+
+
+@pytest.mark.parametrize("setup", SETUPS)
+@pytest.mark.parametrize("method", METHODS)
+def test_noise_free_exact(setup, method):
+    st, truth = synth_handeye_stations(setup, 12, np.random.default_rng(1))
+    res = calibrate_handeye(st, setup=setup, method=method, verify=False)
+    mm, deg = transform_distance(res.X, truth["X"])
+    assert mm < 1e-6 and deg < 1e-6
+    mm, deg = transform_distance(res.Z, truth["Z"])
+    assert mm < 1e-6 and deg < 1e-6
+
+
+@pytest.mark.parametrize("setup", SETUPS)
+@pytest.mark.parametrize("regime", sorted(HANDEYE_REGIMES))
+def test_noisy_recovery_within_reported_sigma(setup, regime):
+    nz = HANDEYE_REGIMES[regime]
+    st, truth = synth_handeye_stations(
+        setup, 20, np.random.default_rng(7), robot_noise=nz["robot"], camera_noise=nz["camera"]
+    )
+    res = calibrate_handeye(st, setup=setup)
+    err_t = 1000 * (res.X[:3, 3] - truth["X"][:3, 3])
+    assert np.all(np.abs(err_t) < 4 * np.array(res.std_translation_mm)), (
+        err_t,
+        res.std_translation_mm,
+    )
+    _, deg = transform_distance(res.X, truth["X"])
+    assert deg < 4 * np.linalg.norm(res.std_rotation_deg)
+    # Residual noise comes back: camera translation noise estimate near the injected level.
+    total = np.hypot(nz["robot"][1], nz["camera"][1])
+    est = np.hypot(res.noise["sigma_robot_trans_mm"], res.noise["sigma_camera_trans_mm"])
+    assert 0.5 * total < est < 2.0 * total
+    assert res.verification["position_mm"]["median"] < 6 * total
+
+
+def test_corrupted_stations_found_and_excluded():
+    nz = HANDEYE_REGIMES["camera-noise"]
+    rng = np.random.default_rng(3)
+    st, truth = synth_handeye_stations(
+        "eye-in-hand", 15, rng, robot_noise=nz["robot"], camera_noise=nz["camera"]
+    )
+    clean = calibrate_handeye(st, setup="eye-in-hand", verify=False)
+    bad = list(st)
+    for k in (2, 9):
+        s = bad[k]
+        D = make_transform(
+            matrix_from_rotvec(np.radians(5) * np.array([0.6, 0.0, 0.8])), [0.012, -0.011, 0.012]
+        )
+        bad[k] = Station(s.id, s.T_base_ee @ D, s.T_cam_target)
+    res = calibrate_handeye(bad, setup="eye-in-hand", verify=False)
+    assert sorted(e["id"] for e in res.excluded) == ["st02", "st09"]
+    e_clean = transform_distance(clean.X, truth["X"])[0]
+    e_bad = transform_distance(res.X, truth["X"])[0]
+    assert e_bad <= 1.5 * e_clean + 0.3
+
+
+def test_pure_translation_degenerate():
+    R = matrix_from_rotvec([0.1, 0.2, 0.3])
+    st = [
+        Station(
+            f"s{k}",
+            make_transform(R, [0.1 * k, 0.05 * k**2, 0.02]),
+            make_transform(np.eye(3), [0.01 * k, 0, 0.5]),
+        )
+        for k in range(5)
+    ]
+    with pytest.raises(DegenerateError, match="pure translation"):
+        calibrate_handeye(st, setup="eye-in-hand")
+
+
+def test_rotations_about_one_axis_degenerate():
+    st = []
+    for k in range(6):
+        Rz = matrix_from_rotvec([0, 0, 0.4 * k])
+        st.append(
+            Station(
+                f"s{k}",
+                make_transform(Rz, [0.3, 0.1 * k, 0.2]),
+                make_transform(Rz.T, [0.0, 0.0, 0.5]),
+            )
+        )
+    with pytest.raises(DegenerateError, match="all relative rotations are about one axis"):
+        calibrate_handeye(st, setup="eye-in-hand")
+
+
+def test_too_few_stations_names_them():
+    st, _ = synth_handeye_stations("eye-in-hand", 2, np.random.default_rng(0))
+    with pytest.raises(DegenerateError, match=r"at least 3 stations, got 2 \(st00, st01\)"):
+        calibrate_handeye(st, setup="eye-in-hand")
+
+
+def test_diagnostics_warn_on_small_rotations():
+    st, _ = synth_handeye_stations("eye-in-hand", 10, np.random.default_rng(0), tilt_deg=(1.0, 5.0))
+    d = diagnose_motions("eye-in-hand", st)
+    assert d.condition > 1 and d.to_dict()["n_stations"] == 10
+
+
+def test_result_file_layout():
+    st, _ = synth_handeye_stations(
+        "eye-to-hand", 10, np.random.default_rng(2), camera_noise=(0.1, 0.5)
+    )
+    d = calibrate_handeye(st, setup="eye-to-hand").to_dict()
+    assert d["kind"] == "handeye" and "T_base_cam" in d and "T_ee_target" in d
+    assert d["T_base_cam"]["parent_frame"] == "base" and d["T_base_cam"]["child_frame"] == "cam"
+    q = np.array(d["T_base_cam"]["quaternion_xyzw"])
+    assert abs(np.linalg.norm(q) - 1) < 1e-12 and len(d["stations"]) == 10
+
+
+def test_cli_end_to_end_and_corruption(tmp_path):
+    code, out, err = run_cli(
+        "--quiet",
+        "synth",
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--out",
+        str(tmp_path / "d"),
+        "--stations",
+        "15",
+        "--corrupt",
+        "2",
+        "--seed",
+        "4",
+    )
+    assert code == 0, err
+    code, out, err = run_cli(
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--robot-poses",
+        str(tmp_path / "d" / "robot_poses.csv"),
+        "--target-poses",
+        str(tmp_path / "d" / "target_poses.csv"),
+        "-o",
+        str(tmp_path / "he.yaml"),
+    )
+    assert code == 0, err
+    truth = read_yaml(tmp_path / "d" / "truth.yaml")
+    doc = read_yaml(tmp_path / "he.yaml")
+    assert sorted(e["id"] for e in doc["excluded_stations"]) == sorted(truth["corrupted_stations"])
+    mm, deg = transform_distance(np.array(doc["T_ee_cam"]["matrix"]), np.array(truth["T_ee_cam"]))
+    assert mm < 3.0 and deg < 0.3
+    assert "leave-one-out" in out
+
+
+def test_cli_bad_inputs(tmp_path):
+    run_cli(
+        "--quiet",
+        "synth",
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--out",
+        str(tmp_path / "d"),
+        "--stations",
+        "6",
+    )
+    robot = tmp_path / "d" / "robot_poses.csv"
+    target = tmp_path / "d" / "target_poses.csv"
+    lines = target.read_text().splitlines()
+    (tmp_path / "t_extra.csv").write_text(
+        "\n".join([*lines, lines[1].replace("st00", "st99")]) + "\n"
+    )
+    code, _, err = run_cli(
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--robot-poses",
+        str(robot),
+        "--target-poses",
+        str(tmp_path / "t_extra.csv"),
+        "-o",
+        str(tmp_path / "o.yaml"),
+    )
+    assert code == 2 and "st99 have no robot pose" in err and not (tmp_path / "o.yaml").exists()
+    (tmp_path / "t_noid.csv").write_text(
+        "\n".join(",".join(l.split(",")[1:]) for l in lines[:4]) + "\n"
+    )
+    code, _, err = run_cli(
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--robot-poses",
+        str(robot),
+        "--target-poses",
+        str(tmp_path / "t_noid.csv"),
+        "-o",
+        str(tmp_path / "o.yaml"),
+    )
+    assert code == 2 and "no id column" in err
+    (tmp_path / "t3.csv").write_text("\n".join(lines[:3]) + "\n")
+    code, _, err = run_cli(
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--robot-poses",
+        str(robot),
+        "--target-poses",
+        str(tmp_path / "t3.csv"),
+        "-o",
+        str(tmp_path / "o.yaml"),
+    )
+    assert code == 2 and "at least 3 stations, got 2" in err
+    bad = robot.read_text().splitlines()
+    cells = bad[2].split(",")
+    cells[-1] = "3.0"
+    bad[2] = ",".join(cells)
+    (tmp_path / "r_bad.csv").write_text("\n".join(bad) + "\n")
+    code, _, err = run_cli(
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--robot-poses",
+        str(tmp_path / "r_bad.csv"),
+        "--target-poses",
+        str(target),
+        "-o",
+        str(tmp_path / "o.yaml"),
+    )
+    assert code == 2 and "line 3: quaternion is not unit" in err
