@@ -94,3 +94,37 @@ def stage_intrinsics(*, out_dir: Path, seed: int) -> str:
         f"{len(res.per_view)} views, RMS {res.rms_px:.3f} px; fx error {res.camera.fx - truth_cam.fx:+.2f} px "
         f"(1σ {res.std['fx']:.2f}); worst of fx/fy/cx/cy {worst} at {abs(errs[worst]):.1f}σ"
     )
+
+
+def stage_handeye(*, out_dir: Path, seed: int) -> str:
+    """15 eye-in-hand stations with noisy board poses and two corrupted robot poses:
+    solve, exclude the bad stations, compare T_ee_cam with the truth."""
+    from calibkit.geometry import make_transform, matrix_from_rotvec, transform_distance
+    from calibkit.handeye import Station, calibrate_handeye
+    from calibkit.io import write_yaml
+    from calibkit.synthetic import HANDEYE_REGIMES, synth_handeye_stations
+
+    rng = np.random.default_rng(seed)
+    nz = HANDEYE_REGIMES["camera-noise"]
+    st, truth = synth_handeye_stations(
+        "eye-in-hand", 15, rng, robot_noise=nz["robot"], camera_noise=nz["camera"]
+    )
+    for k in (4, 11):  # a wrong joint log at two stations: 5 deg / 20 mm
+        s = st[k]
+        st[k] = Station(
+            s.id,
+            s.T_base_ee
+            @ make_transform(
+                matrix_from_rotvec(np.radians(5) * np.array([0.6, 0.0, 0.8])),
+                [0.0115, -0.0115, 0.0115],
+            ),
+            s.T_cam_target,
+        )
+    res = calibrate_handeye(st, setup="eye-in-hand")
+    write_yaml(out_dir / "handeye.yaml", res.to_dict())
+    mm, deg = transform_distance(res.X, truth["X"])
+    loo = res.verification["position_mm"]["median"]
+    return (
+        f"T_ee_cam error {float(mm):.2f} mm / {float(deg):.3f} deg (1σ {np.linalg.norm(res.std_translation_mm or [0]):.2f} mm); "
+        f"excluded {', '.join(e['id'] for e in res.excluded) or 'none'} (corrupted: st04, st11); leave-one-out {loo:.2f} mm"
+    )

@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from calibkit._blas import single_threaded_blas
 from calibkit.errors import DegenerateError, InputError
 from calibkit.geometry import (
     average_transforms,
@@ -72,7 +73,7 @@ OPENCV_METHODS = {
     "andreff": "CALIB_HAND_EYE_ANDREFF",
     "daniilidis": "CALIB_HAND_EYE_DANIILIDIS",
 }
-METHODS = ("azb", "lsq", "tsai", *OPENCV_METHODS)
+METHODS = ("refine", "azb", "lsq", "tsai", *OPENCV_METHODS)
 
 
 def frame_names(setup: str) -> tuple[str, str]:
@@ -581,15 +582,21 @@ class HandEyeResult:
         }
 
 
+@single_threaded_blas
 def calibrate_handeye(
     stations: Sequence[Station],
     *,
     setup: str,
-    method: str = "azb",
+    method: str | None = None,
     reject_outliers: bool = True,
     verify: bool = True,
+    corners: dict[str, BoardCorners] | None = None,
+    camera: Any = None,
 ) -> HandEyeResult:
     """Solve hand-eye for ``stations``; see the module docstring.
+
+    ``method`` defaults to ``refine`` (reprojection of every board corner) when
+    ``corners`` and ``camera`` are given, else ``azb``.
 
     Raises
     ------
@@ -598,8 +605,12 @@ def calibrate_handeye(
     InputError
         Unknown setup or method, non-rigid poses, duplicate ids.
     """
+    if method is None:
+        method = "refine" if corners is not None and camera is not None else "azb"
     if method not in METHODS:
         raise InputError(f"unknown hand-eye method {method!r}; use one of {', '.join(METHODS)}")
+    if method == "refine" and (corners is None or camera is None):
+        raise InputError("method refine needs the board corners and the camera (image input)")
     ids = [s.id for s in stations]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
@@ -624,7 +635,12 @@ def calibrate_handeye(
         use = [s for k, s in enumerate(stations) if k not in removed]
         if removed:
             diag = diagnose_motions(setup, use)
-    X, Z, info = _solve(setup, use, method)
+    if method == "refine":
+        assert corners is not None
+        X0, Z0, info0 = _solve(setup, use, "azb")
+        X, Z, info = refine_reprojection(setup, use, corners, camera, X0, Z0)
+    else:
+        X, Z, info = _solve(setup, use, method)
     M, N = _MN(setup, use)
     er, et = _pose_residuals(M, N, X, Z)
     res_mm, res_deg = 1000 * np.linalg.norm(et, axis=1), np.degrees(np.linalg.norm(er, axis=1))
@@ -635,10 +651,14 @@ def calibrate_handeye(
     std_t = std_r = None
     cov = info.get("covariance")
     if cov is not None and np.all(np.isfinite(cov)):
+        # Parameters are local: X = X0 · [R(δr) | δt], so δt is in X0's axes; report the
+        # translation σ along the parent frame's axes (rotation σ about X's own axes).
+        R0 = X[:3, :3]
         std_r = [float(v) for v in np.degrees(np.sqrt(np.diag(cov)[0:3]))]
-        std_t = [float(v) for v in 1000 * np.sqrt(np.diag(cov)[3:6])]
+        std_t = [float(v) for v in 1000 * np.sqrt(np.diag(R0 @ cov[3:6, 3:6] @ R0.T))]
+    loo_method, loo_info = ("azb", info0) if method == "refine" else (method, info)
     verification = (
-        _leave_one_out(setup, use, method, X, Z, info) if verify and len(use) >= 4 else {}
+        _leave_one_out(setup, use, loo_method, X, Z, loo_info) if verify and len(use) >= 4 else {}
     )
     warnings = list(diag.warnings)
     if excluded:
@@ -661,7 +681,7 @@ def calibrate_handeye(
         verification=verification,
         diagnostics=diag.to_dict(),
         warnings=warnings,
-        noise={k: float(v) for k, v in info.items() if k.startswith("sigma")},
+        noise={k: float(v) for k, v in info.items() if k.startswith("sigma") or k == "rms_px"},
     )
 
 
@@ -753,3 +773,206 @@ def _leave_one_out(
             "rotation_deg_rms": float(np.sqrt(np.mean(zdeg**2))),
         },
     }
+
+
+# --------------------------------------------------------------------------- reprojection refinement
+
+
+@dataclass(frozen=True)
+class BoardCorners:
+    """The board corners seen at one station: board points (n, 3) m and pixels (n, 2)."""
+
+    object_points: np.ndarray
+    image_points: np.ndarray
+
+
+def _reprojection_function(setup: str) -> Any:
+    """Casadi: pixel of one board corner (ideal pinhole) from X, Z and the station's robot
+    correction, with exact Jacobians wrt the 18 local parameters."""
+    import casadi as ca
+
+    def rot(v: Any) -> Any:
+        th2 = ca.dot(v, v)
+        th = ca.sqrt(th2 + 1e-24)
+        K = ca.vertcat(
+            ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0)
+        )
+        return ca.SX.eye(3) + (ca.sin(th) / th) * K + ((1 - ca.cos(th)) / (th2 + 1e-24)) * (K @ K)
+
+    def mat(flat: Any) -> tuple[Any, Any]:
+        R = ca.reshape(flat[0:9], 3, 3).T  # row-major 3x3
+        return R, flat[9:12]
+
+    p = ca.SX.sym("p", 18)  # x6, z6, d6
+    Tbe = ca.SX.sym("Tbe", 12)  # measured T_base_ee: R row-major (9), t (3)
+    X0 = ca.SX.sym("X0", 12)
+    Z0 = ca.SX.sym("Z0", 12)
+    P = ca.SX.sym("P", 3)
+    kk = ca.SX.sym("k", 4)  # fx fy cx cy
+    Rx0, tx0 = mat(X0)
+    Rz0, tz0 = mat(Z0)
+    Rb, tb = mat(Tbe)
+    Rx, tx = Rx0 @ rot(p[0:3]), Rx0 @ p[3:6] + tx0
+    Rz, tz = Rz0 @ rot(p[6:9]), Rz0 @ p[9:12] + tz0
+    Rm, tm = Rb @ rot(p[12:15]), Rb @ p[15:18] + tb  # T_base_ee,true = T_base_ee,meas · D
+    if setup == "eye-in-hand":  # N = X⁻¹ T_ee_base Z
+        R1, t1 = Rm.T @ Rz, Rm.T @ (tz - tm)
+    else:  # N = X⁻¹ T_base_ee Z
+        R1, t1 = Rm @ Rz, Rm @ tz + tm
+    Rn, tn = Rx.T @ R1, Rx.T @ (t1 - tx)
+    c = Rn @ P + tn
+    uv = ca.vertcat(kk[0] * c[0] / c[2] + kk[2], kk[1] * c[1] / c[2] + kk[3])
+    args = [p, Tbe, X0, Z0, P, kk]
+    return ca.Function("he_proj_jac", args, [uv, ca.densify(ca.jacobian(uv, p))]), ca.Function(
+        "he_proj", args, [uv]
+    )
+
+
+def _flat(T: np.ndarray) -> np.ndarray:
+    return np.concatenate([T[:3, :3].reshape(-1), T[:3, 3]])
+
+
+def refine_reprojection(
+    setup: str,
+    stations: Sequence[Station],
+    corners: dict[str, BoardCorners],
+    camera: Any,
+    X0: np.ndarray,
+    Z0: np.ndarray,
+    *,
+    max_rounds: int = 8,
+    sigma0: tuple[float, float, float] = (0.3, np.radians(0.02), 0.2e-3),
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Minimise the reprojection error of every board corner over X, Z and a small
+    correction of each robot pose (weighted prior), with exact casadi Jacobians.
+
+    The corner noise (px) and the robot-pose noise (rotation, translation) are
+    variance components re-estimated from the residuals (residual sum of squares over
+    each group's redundancy), so neither has to be assumed.
+    """
+    n = len(stations)
+    und = []
+    for s in stations:
+        c = corners[s.id]
+        u = camera.undistort_points(c.image_points)
+        ok = np.isfinite(u).all(axis=1)
+        und.append((c.object_points[ok], u[ok]))
+    st_idx = np.concatenate([np.full(len(o), i) for i, (o, _) in enumerate(und)])
+    obj = np.concatenate([o for o, _ in und])
+    obs = np.concatenate([u for _, u in und])
+    m = len(obj)
+    order = np.argsort(st_idx, kind="stable")  # corners grouped by station (already are)
+    assert np.all(order == np.arange(m))
+    starts = np.concatenate([[0], np.cumsum(np.bincount(st_idx, minlength=n))[:-1]])
+    fj, fr = _reprojection_function(setup)
+    fj, fr = fj.map(m, "serial"), fr.map(m, "serial")
+    Tbe = np.array([_flat(s.T_base_ee) for s in stations])[st_idx]
+    kk = np.array([camera.fx, camera.fy, camera.cx, camera.cy])
+    s_px, s_r, s_t = sigma0
+    x = np.zeros(12 + 6 * n)
+    Xc, Zc = X0.copy(), Z0.copy()
+    fX, fZ = _flat(Xc), _flat(Zc)
+
+    def params(x: np.ndarray) -> np.ndarray:
+        return np.concatenate(
+            [np.repeat(x[None, :12], m, axis=0), x[12:].reshape(n, 6)[st_idx]], axis=1
+        ).T
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        return np.asarray(fr(params(x), Tbe.T, fX, fZ, obj.T, kk)).T - obs
+
+    def cost(r: np.ndarray, x: np.ndarray, s: np.ndarray) -> float:
+        d = x[12:].reshape(n, 6)
+        return float(
+            np.sum(r**2) / s[0] ** 2
+            + np.sum(d[:, :3] ** 2) / s[1] ** 2
+            + np.sum(d[:, 3:] ** 2) / s[2] ** 2
+        )
+
+    def normal(
+        x: np.ndarray, s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Residuals (m, 2), whitened per-corner Jacobians (m, 2, 18), JᵀJ and Jᵀr (block-built)."""
+        uv, J = fj(params(x), Tbe.T, fX, fZ, obj.T, kk)
+        r = np.asarray(uv).T - obs
+        J = np.asarray(J).reshape(2, m, 18).transpose(1, 0, 2) / s[0]
+        rw = r / s[0]
+        Jg, Jd = J[:, :, :12], J[:, :, 12:]
+        N = 12 + 6 * n
+        A = np.zeros((N, N))
+        g = np.zeros(N)
+        A[:12, :12] = np.einsum("nik,nil->kl", Jg, Jg)
+        g[:12] = np.einsum("nik,ni->k", Jg, rw)
+        Agd = np.add.reduceat(np.einsum("nik,nil->nkl", Jg, Jd), starts, axis=0)
+        Add = np.add.reduceat(np.einsum("nik,nil->nkl", Jd, Jd), starts, axis=0)
+        gd = np.add.reduceat(np.einsum("nik,ni->nk", Jd, rw), starts, axis=0)
+        d = x[12:].reshape(n, 6)
+        pw = np.array([1 / s[1] ** 2] * 3 + [1 / s[2] ** 2] * 3)
+        for i in range(n):
+            c = 12 + 6 * i
+            A[:12, c : c + 6] = Agd[i]
+            A[c : c + 6, :12] = Agd[i].T
+            A[c : c + 6, c : c + 6] = Add[i] + np.diag(pw)
+            g[c : c + 6] = gd[i] + pw * d[i]
+        return r, J, A, g
+
+    info: dict[str, Any] = {}
+    sig = np.array([s_px, s_r, s_t])
+    for _round in range(max_rounds):
+        lam = 1e-3
+        r = residual(x)
+        c = cost(r, x, sig)
+        rel = 1.0
+        for _it in range(50):
+            _, _, A, g = normal(x, sig)
+            improved = False
+            for _ in range(10):
+                step = -np.linalg.solve(A + lam * np.diag(np.maximum(np.diag(A), 1e-12)), g)
+                rn = residual(x + step)
+                cn = cost(rn, x + step, sig)
+                if cn <= c:
+                    rel = (c - cn) / max(c, 1e-300)
+                    x, r, c = x + step, rn, cn
+                    lam = max(lam / 3, 1e-12)
+                    improved = True
+                    break
+                lam *= 5
+            if not improved or rel < 1e-10:
+                break
+        # Variance components: group SSR over redundancy, with h_ii from the 18 columns each corner touches.
+        r, J, A, _ = normal(x, sig)
+        try:
+            Ainv = np.linalg.inv(A)
+        except np.linalg.LinAlgError:
+            break
+        h_px = 0.0
+        for i in range(n):
+            cols = np.r_[0:12, 12 + 6 * i : 18 + 6 * i]
+            Si = Ainv[np.ix_(cols, cols)]
+            Ji = J[starts[i] : starts[i] + np.sum(st_idx == i)].reshape(-1, 18)
+            h_px += float(np.einsum("rk,kl,rl->", Ji, Si, Ji))
+        d = x[12:].reshape(n, 6)
+        pdiag = np.diag(Ainv)[12:].reshape(n, 6)
+        h_r = float(np.sum(pdiag[:, :3]) / sig[1] ** 2)
+        h_t = float(np.sum(pdiag[:, 3:]) / sig[2] ** 2)
+        red = np.array([2 * m - h_px, 3 * n - h_r, 3 * n - h_t])
+        ssr = np.array([np.sum(r**2), np.sum(d[:, :3] ** 2), np.sum(d[:, 3:] ** 2)])
+        new = sig.copy()
+        ok = red > 0.5
+        new[ok] = np.sqrt(ssr[ok] / red[ok])
+        new = np.maximum(new, [1e-4, np.radians(1e-5), 1e-7])
+        done = np.all(np.abs(new / sig - 1) < 0.03)
+        sig = new
+        info = {
+            "covariance": Ainv[:12, :12],
+            "sigma_corner_px": float(sig[0]),
+            "sigma_robot_rot_deg": float(np.degrees(sig[1])),
+            "sigma_robot_trans_mm": float(1000 * sig[2]),
+        }
+        if done:
+            break
+    X = Xc @ _small(x[0:6])
+    Z = Zc @ _small(x[6:12])
+    # Re-express the covariance for the final state (the perturbations were about X0, Z0).
+    info["rms_px"] = float(np.sqrt(np.mean(np.sum(residual(x) ** 2, axis=1))))
+    return X, Z, info

@@ -30,6 +30,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from calibkit._blas import single_threaded_blas
 from calibkit.camera import CameraModel
 from calibkit.detect import ViewObservation
 from calibkit.errors import ConvergenceError, DegenerateError, InputError
@@ -665,6 +666,7 @@ def _T(p6: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- public API
 
 
+@single_threaded_blas
 def calibrate(
     views: Sequence[ViewObservation],
     image_size: tuple[int, int],

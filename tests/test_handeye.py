@@ -16,7 +16,7 @@ SETUPS = ["eye-in-hand", "eye-to-hand"]
 
 
 @pytest.mark.parametrize("setup", SETUPS)
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", [m for m in METHODS if m != "refine"])
 def test_noise_free_exact(setup, method):
     st, truth = synth_handeye_stations(setup, 12, np.random.default_rng(1))
     res = calibrate_handeye(st, setup=setup, method=method, verify=False)
@@ -233,3 +233,45 @@ def test_cli_bad_inputs(tmp_path):
         str(tmp_path / "o.yaml"),
     )
     assert code == 2 and "line 3: quaternion is not unit" in err
+
+
+@pytest.mark.parametrize("setup", SETUPS)
+def test_reprojection_refinement_beats_pose_solvers_under_corner_noise(setup):
+    """Precise arm, corner noise 0.5 px: refining on the corners beats every pose-based solver."""
+    from calibkit.camera import CameraModel
+    from calibkit.synthetic import synth_handeye_corners
+    from calibkit.targets import TargetSpec
+
+    cam = CameraModel(
+        K=np.array([[910.0, 0, 643.2], [0, 908.5, 358.9], [0, 0, 1]]),
+        dist=[-0.12, 0.09, 4e-4, -3e-4, -0.02],
+        model="plumb_bob",
+        width=1280,
+        height=720,
+    )
+    spec = TargetSpec(type="checkerboard", inner_corners=(9, 6), square_size_m=0.025)
+    e_ref, e_park = [], []
+    for seed in range(4):
+        st, corners, truth = synth_handeye_corners(
+            setup,
+            15,
+            np.random.default_rng(seed),
+            cam,
+            spec,
+            robot_noise=(0.005, 0.05),
+            pixel_noise=0.5,
+        )
+        res = calibrate_handeye(
+            st, setup=setup, corners=corners, camera=cam, verify=False, reject_outliers=False
+        )
+        assert res.method == "refine"
+        assert res.noise["sigma_corner_px"] == pytest.approx(
+            0.5, rel=0.15
+        )  # injected noise comes back
+        e_ref.append(transform_distance(res.X, truth["X"])[0])
+        e_park.append(
+            transform_distance(
+                calibrate_handeye(st, setup=setup, method="park", verify=False).X, truth["X"]
+            )[0]
+        )
+    assert np.median(e_ref) < 0.6 * np.median(e_park)

@@ -54,20 +54,25 @@ def test_visp_franka_eye_in_hand(shared_datasets, tmp_path):
             "square_size_m": 0.0236,
         },
     )
-    poses, failures = board_poses_from_images(
+    poses, failures, cam, corners = board_poses_from_images(
         str(d), tmp_path / "cam.yaml", tmp_path / "board.yaml"
     )
     assert not failures and len(poses) == 8
     st = [
         Station(
-            str(k),
+            f"franka_image-{k}",
             read_visp_pose_vector(d / f"franka_pose_rPe_{k}.yaml"),
             poses[f"franka_image-{k}"],
         )
         for k in range(1, 9)
     ]
-    res = calibrate_handeye(st, setup="eye-in-hand")
+    res = calibrate_handeye(st, setup="eye-in-hand", method="azb")
     mm, deg = transform_distance(res.X, VISP_EMC)
+    assert mm < 1.0 and deg < 0.1
+    # Reprojection refinement on the same corners (the default with image input).
+    ref = calibrate_handeye(st, setup="eye-in-hand", corners=corners, camera=cam)
+    assert ref.method == "refine"
+    mm, deg = transform_distance(ref.X, VISP_EMC)
     assert mm < 1.0 and deg < 0.1
     # ViSP reports mean residuals 5.4 mm / 0.456 deg on this data.
     assert 3.0 < res.rms_translation_mm < 8.0 and 0.3 < res.rms_rotation_deg < 0.7
@@ -109,3 +114,83 @@ def test_camodocal_noisy_pairs(shared_datasets):
     assert res.excluded, "the noisy set has inconsistent stations; they must be flagged"
     assert len(res.residuals) == n - len(res.excluded)
     assert res.rms_rotation_deg > 0.5  # residuals reported honestly (noisy data)
+
+
+def test_cli_visp_images(shared_datasets, tmp_path):
+    from conftest import run_cli
+
+    from calibkit.io import PoseTable, read_yaml, write_poses_csv
+
+    d = shared_datasets / "visp_handeye_franka" / "data-eye-in-hand"
+    cam = CameraModel(
+        K=np.array(
+            [
+                [607.5931396484375, 0, 323.46282958984375],
+                [0, 607.574951171875, 243.25529479980469],
+                [0, 0, 1],
+            ]
+        ),
+        dist=np.zeros(5),
+        model="plumb_bob",
+        width=640,
+        height=480,
+    )
+    save_camera(tmp_path / "cam.yaml", cam)
+    write_yaml(
+        tmp_path / "board.yaml",
+        {
+            "kind": "target",
+            "type": "checkerboard",
+            "inner_corners": [9, 6],
+            "square_size_m": 0.0236,
+        },
+    )
+    T = np.array([read_visp_pose_vector(d / f"franka_pose_rPe_{k}.yaml") for k in range(1, 9)])
+    write_poses_csv(
+        tmp_path / "robot.csv", PoseTable(T=T, ids=tuple(f"franka_image-{k}" for k in range(1, 9)))
+    )
+    code, _, err = run_cli(
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--robot-poses",
+        str(tmp_path / "robot.csv"),
+        "--images",
+        str(d / "*.png"),
+        "--camera",
+        str(tmp_path / "cam.yaml"),
+        "--target",
+        str(tmp_path / "board.yaml"),
+        "-o",
+        str(tmp_path / "he.yaml"),
+    )
+    assert code == 0, err
+    doc = read_yaml(tmp_path / "he.yaml")
+    assert doc["method"] == "refine"
+    mm, deg = transform_distance(np.array(doc["T_ee_cam"]["matrix"]), VISP_EMC)
+    assert mm < 1.0 and deg < 0.1
+    # A robot log with ids the images do not have is refused by name.
+    write_poses_csv(
+        tmp_path / "robot2.csv",
+        PoseTable(T=T[:7], ids=tuple(f"franka_image-{k}" for k in range(1, 8))),
+    )
+    code, _, err = run_cli(
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--robot-poses",
+        str(tmp_path / "robot2.csv"),
+        "--images",
+        str(d / "*.png"),
+        "--camera",
+        str(tmp_path / "cam.yaml"),
+        "--target",
+        str(tmp_path / "board.yaml"),
+        "-o",
+        str(tmp_path / "he2.yaml"),
+    )
+    assert (
+        code == 2
+        and "franka_image-8 have no robot pose" in err
+        and not (tmp_path / "he2.yaml").exists()
+    )

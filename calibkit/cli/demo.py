@@ -13,7 +13,7 @@ STAGES: list[tuple[str, str | None]] = [
     ("camera model (project / unproject round trip)", "calibkit.demo:stage_camera"),
     ("intrinsics (Zhang calibration from rendered boards)", "calibkit.demo:stage_intrinsics"),
     ("kinematics (forward kinematics from a DH table)", "calibkit.demo:stage_kinematics"),
-    ("hand-eye calibration", None),
+    ("hand-eye calibration (eye-in-hand, two corrupted stations)", "calibkit.demo:stage_handeye"),
     ("localisation of occluded objects", None),
     ("error report", None),
 ]

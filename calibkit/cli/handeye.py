@@ -14,18 +14,21 @@ def board_poses_from_images(
     images: str, camera_path: Path, target_path: Path, *, jobs: int | None = None, progress=None
 ):
     """Detect the board in each image and solve its pose ``T_cam_target`` (PnP on undistorted
-    points, refined by Levenberg–Marquardt). Returns ({stem: T}, [(stem, reason)])."""
+    points, refined by Levenberg–Marquardt). Returns ({stem: T}, [(stem, reason)], camera,
+    {stem: BoardCorners})."""
     import cv2
 
     from calibkit.camera import load_camera
     from calibkit.detect import detect_images, list_images
     from calibkit.geometry import transform_from_rotvec
+    from calibkit.handeye import BoardCorners
     from calibkit.targets import load_target
 
     cam = load_camera(camera_path)
     spec = load_target(target_path)
     det = detect_images(list_images(images), spec, n_jobs=jobs, progress=progress)
     poses, failures = {}, [(f.name, f.reason) for f in det.failures]
+    corners = {}
     for v in det.views:
         if v.local_ids:
             failures.append(
@@ -51,7 +54,8 @@ def board_poses_from_images(
             continue
         rv, tv = cv2.solvePnPRefineLM(v.object_points[ok], und[ok], cam.K, None, rv, tv)
         poses[v.name] = transform_from_rotvec(rv.ravel(), tv.ravel())
-    return poses, failures
+        corners[v.name] = BoardCorners(object_points=v.object_points, image_points=v.image_points)
+    return poses, failures, cam, corners
 
 
 def match_stations(robot, target: dict, *, robot_source: str, target_source: str):
@@ -130,10 +134,13 @@ Examples:
 )
 @click.option(
     "--method",
-    type=click.Choice(["azb", "lsq", "tsai", "cv-tsai", "park", "horaud", "andreff", "daniilidis"]),
-    default="azb",
-    show_default=True,
-    help="Solver (see the module docs).",
+    type=click.Choice(
+        ["refine", "azb", "lsq", "tsai", "cv-tsai", "park", "horaud", "andreff", "daniilidis"]
+    ),
+    default=None,
+    help="Solver: refine (reprojection of every corner; the default with --images), azb (joint "
+    "AX=ZB maximum likelihood; the default with poses), lsq, tsai, or OpenCV's cv-tsai, park, "
+    "horaud, andreff, daniilidis.",
 )
 @click.option(
     "--no-outlier-rejection",
@@ -187,6 +194,7 @@ def handeye(
         robot = read_poses_csv(robot_poses, name="T_base_ee")
         rsrc = str(robot_poses)
     failures: list[tuple[str, str]] = []
+    corners = camera = None
     if (target_poses is None) == (images is None):
         raise InputError(
             "give exactly one of --target-poses or --images (with --camera and --target)"
@@ -206,7 +214,9 @@ def handeye(
     else:
         if camera_path is None or target_path is None:
             raise InputError("--images needs --camera and --target")
-        target, failures = board_poses_from_images(images, camera_path, target_path)
+        target, failures, camera, corners = board_poses_from_images(
+            images, camera_path, target_path
+        )
         tsrc = str(images)
     matched = match_stations(robot, target, robot_source=rsrc, target_source=tsrc)
     stations, no_board = matched if isinstance(matched, tuple) else (matched, [])
@@ -216,7 +226,12 @@ def handeye(
         )
     try:
         res = calibrate_handeye(
-            stations, setup=setup, method=method, reject_outliers=not no_outlier_rejection
+            stations,
+            setup=setup,
+            method=method,
+            reject_outliers=not no_outlier_rejection,
+            corners=corners,
+            camera=camera,
         )
     except DegenerateError as exc:
         raise DegenerateError(f"{exc} [{len(stations)} matched stations]") from None
@@ -232,7 +247,7 @@ def handeye(
     X = res.X
     from calibkit.geometry import quat_xyzw_from_matrix
 
-    click.echo(f"{setup}: {len(res.station_ids)} stations, method {method}")
+    click.echo(f"{setup}: {len(res.station_ids)} stations, method {res.method}")
     click.echo(
         f"  {xn} translation: {', '.join(f'{v * 1000:.2f}' for v in X[:3, 3])} mm"
         + (

@@ -94,11 +94,57 @@ def describe_robot(path: Path) -> tuple[list[str], list[str]]:
     return lines, warns
 
 
+def describe_handeye(path: Path) -> tuple[list[str], list[str]]:
+    from calibkit.geometry import check_transform, euler_from_matrix
+    from calibkit.io import read_yaml
+
+    doc = read_yaml(path)
+    setup = doc.get("setup")
+    if setup not in ("eye-in-hand", "eye-to-hand"):
+        raise InputError(f"{path}: handeye file without a valid setup (got {setup!r})")
+    xn, zn = (
+        ("T_ee_cam", "T_base_target") if setup == "eye-in-hand" else ("T_base_cam", "T_ee_target")
+    )
+    lines = [
+        f"hand-eye result: {path}",
+        f"  setup: {setup} ({doc.get('description', '')})",
+        f"  method: {doc.get('method')}",
+    ]
+    for name in (xn, zn):
+        if name not in doc:
+            raise InputError(f"{path}: missing {name}")
+        T = check_transform(np.array(doc[name]["matrix"], dtype=float), source=f"{path}: {name}")
+        ypr = euler_from_matrix(T[:3, :3], "ZYX", degrees=True)
+        lines.append(
+            f"  {name}: translation {', '.join(f'{v * 1000:.2f}' for v in T[:3, 3])} mm; yaw/pitch/roll (ZYX) {', '.join(f'{v:.3f}' for v in ypr)} deg"
+        )
+    u = doc.get("uncertainty_1sigma") or {}
+    if u.get("translation_mm"):
+        lines.append(
+            f"  1-sigma: translation {', '.join(f'{v:.2f}' for v in u['translation_mm'])} mm, rotation {', '.join(f'{v:.3f}' for v in u['rotation_deg'])} deg"
+        )
+    r = doc.get("residual_rms") or {}
+    if r:
+        lines.append(
+            f"  residual RMS: {r['translation_mm']:.2f} mm, {r['rotation_deg']:.3f} deg over {len(doc.get('stations', []))} stations"
+        )
+    v = doc.get("verification") or {}
+    if v:
+        lines.append(
+            f"  leave-one-out: median {v['position_mm']['median']:.2f} mm / {v['rotation_deg']['median']:.3f} deg, max {v['position_mm']['max']:.2f} mm"
+        )
+    warns = list(doc.get("warnings", []))
+    for e in doc.get("excluded_stations", []):
+        warns.append(f"station {e['id']} excluded: {e['reason']}")
+    return lines, warns
+
+
 #: kind → describer. Later workflows add their kinds (robot, target, handeye, …).
 DESCRIBERS: dict[str, Callable[[Path], tuple[list[str], list[str]]]] = {
     "camera": describe_camera,
     "poses": describe_poses,
     "robot": describe_robot,
+    "handeye": describe_handeye,
 }
 
 
