@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Report", "intrinsics_report"]
+__all__ = ["Report", "handeye_report", "intrinsics_report"]
 
 
 def _plt() -> Any:
@@ -323,3 +323,95 @@ def _save(fig: Any, path: Path, atomic_path: Any) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")
     plt.close(fig)
+
+
+# --------------------------------------------------------------------------- hand-eye
+
+
+def handeye_report(result: Any, folder: Path, *, command: str = "") -> None:
+    """Write the hand-eye report: ``report.md``, ``report.html``, ``residuals.png``,
+    ``verification.png`` and ``stations.csv``."""
+    import csv
+
+    from calibkit.geometry import euler_from_matrix
+    from calibkit.io import atomic_path, atomic_write
+
+    plt = _plt()
+    xn, zn = result.names
+    rep = Report(f"calibkit hand-eye report ({result.setup})")
+    if command:
+        rep.text(f"Command: `{command}`")
+    rep.heading("Result")
+    rows = []
+    for name, T in ((xn, result.X), (zn, result.Z)):
+        ypr = euler_from_matrix(T[:3, :3], "ZYX", degrees=True)
+        rows.append((name, *(float(v) for v in 1000 * T[:3, 3]), *(float(v) for v in ypr)))
+    rep.table(["transform", "x mm", "y mm", "z mm", "yaw deg", "pitch deg", "roll deg"], rows)
+    if result.std_translation_mm:
+        rep.text(
+            f"1σ of {xn}: translation {', '.join(f'{v:.3f}' for v in result.std_translation_mm)} mm, "
+            f"rotation {', '.join(f'{v:.4f}' for v in result.std_rotation_deg)} deg (method `{result.method}`)."
+        )
+    if result.noise:
+        rep.text(
+            "Noise estimated from the residuals: "
+            + ", ".join(f"{k} = {v:.4g}" for k, v in result.noise.items())
+            + "."
+        )
+    rep.text(
+        f"Residual RMS over {len(result.residuals)} stations: {result.rms_translation_mm:.3f} mm, {result.rms_rotation_deg:.4f} deg."
+    )
+    v = result.verification
+    if v:
+        rep.text(
+            f"Leave-one-out (board pose predicted through the chain): median {v['position_mm']['median']:.3f} mm / "
+            f"{v['rotation_deg']['median']:.4f} deg, max {v['position_mm']['max']:.3f} mm / {v['rotation_deg']['max']:.4f} deg."
+        )
+    rep.heading("Warnings")
+    rep.text("\n".join(f"- {w}" for w in result.warnings) if result.warnings else "None.")
+    rep.heading("Excluded stations")
+    if result.excluded:
+        rep.table(
+            ["station", "reason", "angle mismatch deg", "pitch mismatch mm"],
+            [
+                (
+                    e["id"],
+                    e["reason"],
+                    e["median_angle_mismatch_deg"],
+                    e["median_pitch_mismatch_mm"],
+                )
+                for e in result.excluded
+            ],
+        )
+    else:
+        rep.text("None.")
+    ids = [r["id"] for r in result.residuals]
+    fig, axes = plt.subplots(2, 1, figsize=(max(6, 0.35 * len(ids) + 2), 5), dpi=110, sharex=True)
+    axes[0].bar(range(len(ids)), [r["translation_mm"] for r in result.residuals], color="#4a7ab5")
+    axes[0].set_ylabel("translation [mm]")
+    axes[1].bar(range(len(ids)), [r["rotation_deg"] for r in result.residuals], color="#b5764a")
+    axes[1].set_ylabel("rotation [deg]")
+    axes[1].set_xticks(range(len(ids)), ids, rotation=70, fontsize=7)
+    axes[0].set_title(f"Per-station residual of {zn} (chain vs fixed transform)")
+    fig.tight_layout()
+    _save(fig, folder / "residuals.png", atomic_path)
+    rep.figure(
+        "residuals.png",
+        "Per-station residuals; a station far above the others has a wrong pose or detection",
+    )
+    if v:
+        vs = v["stations"]
+        fig, ax = plt.subplots(figsize=(max(6, 0.35 * len(vs) + 2), 3.5), dpi=110)
+        ax.bar(range(len(vs)), [s["position_mm"] for s in vs], color="#5a9a5a")
+        ax.set_xticks(range(len(vs)), [s["id"] for s in vs], rotation=70, fontsize=7)
+        ax.set_ylabel("held-out board position error [mm]")
+        ax.set_title("Leave-one-out verification")
+        fig.tight_layout()
+        _save(fig, folder / "verification.png", atomic_path)
+        rep.figure("verification.png", "Each station predicted from all the others")
+    with atomic_write(folder / "stations.csv", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["station", "residual_translation_mm", "residual_rotation_deg"])
+        for r in result.residuals:
+            wr.writerow([r["id"], f"{r['translation_mm']:.6f}", f"{r['rotation_deg']:.6f}"])
+    rep.write(folder)

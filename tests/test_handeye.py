@@ -275,3 +275,41 @@ def test_reprojection_refinement_beats_pose_solvers_under_corner_noise(setup):
             )[0]
         )
     assert np.median(e_ref) < 0.6 * np.median(e_park)
+
+
+def test_cli_report_and_rerun(tmp_path):
+    run_cli(
+        "--quiet",
+        "synth",
+        "handeye",
+        "--setup",
+        "eye-to-hand",
+        "--out",
+        str(tmp_path / "d"),
+        "--stations",
+        "10",
+    )
+    args = [
+        "handeye",
+        "--setup",
+        "eye-to-hand",
+        "--robot-poses",
+        str(tmp_path / "d" / "robot_poses.csv"),
+        "--target-poses",
+        str(tmp_path / "d" / "target_poses.csv"),
+        "-o",
+        str(tmp_path / "he.yaml"),
+    ]
+    code, _, err = run_cli(
+        "--quiet", *args, "--report", str(tmp_path / "rep"), "--rerun", str(tmp_path / "he.rrd")
+    )
+    assert code == 0, err
+    for f in ("report.md", "report.html", "residuals.png", "verification.png", "stations.csv"):
+        assert (tmp_path / "rep" / f).is_file()
+    assert (tmp_path / "he.rrd").stat().st_size > 1000
+    code, _, err = run_cli(
+        *args[:-1], str(tmp_path / "he2.yaml"), "--rerun", str(tmp_path / "he.txt")
+    )
+    assert code == 2 and "end in .rrd" in err and not (tmp_path / "he2.yaml").exists()
+    code, out, _ = run_cli("inspect", str(tmp_path / "he.yaml"))
+    assert code == 0 and "T_base_cam: translation" in out

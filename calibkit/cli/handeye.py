@@ -94,6 +94,7 @@ Examples:
       --camera camera.yaml --target targets/charuco_12x9_30mm_22mm_5x5_100.yaml -o handeye.yaml
   calibkit handeye --setup eye-in-hand --joints joints.csv --robot rm65b --target-poses board.csv -o he.yaml
   calibkit handeye ... --method park        # OpenCV's Park-Martin, for comparison
+  calibkit handeye ... --report reports/he --rerun he.rrd
 """
 )
 @click.option(
@@ -154,6 +155,18 @@ Examples:
     type=click.Path(dir_okay=False, path_type=Path),
     help="Result YAML (kind: handeye).",
 )
+@click.option(
+    "--report",
+    "report_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write a report folder (Markdown, HTML, residual plots).",
+)
+@click.option(
+    "--rerun",
+    "rerun_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write a Rerun recording (.rrd) of base, flange, camera and board frames.",
+)
 @click.pass_obj
 def handeye(
     obj,
@@ -168,6 +181,8 @@ def handeye(
     method,
     no_outlier_rejection,
     out,
+    report_dir,
+    rerun_path,
 ) -> None:
     """Hand-eye calibration from robot poses and board poses (or board images).
 
@@ -242,6 +257,20 @@ def handeye(
             [p for p in (robot_poses, joints_csv, target_poses, camera_path, target_path) if p]
         )
     )
+    if rerun_path is not None and rerun_path.suffix != ".rrd":
+        raise InputError(f"{rerun_path}: Rerun recordings end in .rrd")
+    if report_dir is not None:
+        import sys
+
+        from calibkit.io import atomic_dir
+        from calibkit.report import handeye_report
+
+        with atomic_dir(report_dir) as tmp:
+            handeye_report(res, tmp, command=" ".join(sys.argv))
+    if rerun_path is not None:
+        from calibkit.rerun_bridge import record_handeye
+
+        record_handeye(rerun_path, res, stations)
     write_yaml(out, doc)
     xn, _zn = res.names
     X = res.X

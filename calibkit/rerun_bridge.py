@@ -1,0 +1,72 @@
+"""Rerun recordings (``.rrd``) of calibkit results, written atomically.
+
+Entity layout: ``base`` (robot base, static), ``base/ee_<id>`` (flange at each
+station), the camera and board frames at each station, and the fixed transforms.
+Open with the Rerun viewer (``rerun file.rrd``).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["record_handeye"]
+
+
+def _tf(rr: Any, T: np.ndarray) -> Any:
+    return rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3])
+
+
+def record_handeye(path: str | os.PathLike[str], result: Any, stations: Sequence[Any]) -> None:
+    """Record base, flange, camera and board frames of every station of a hand-eye result.
+
+    Eye-in-hand: ``base/ee_i`` from the robot pose, ``base/ee_i/cam`` = X, the board as
+    seen (``…/cam/target``) and the fixed board ``base/target`` = Z; a station whose
+    two board frames disagree shows its residual. Eye-to-hand symmetrically.
+    """
+    import rerun as rr
+
+    from calibkit.io import atomic_path
+
+    p = Path(path)
+    by_id = {s.id: s for s in stations}
+    with atomic_path(p) as tmp:
+        rec = rr.RecordingStream("calibkit_handeye")
+        rec.save(str(tmp))
+        rec.log("base", rr.Transform3D(), rr.TransformAxes3D(0.1), static=True)
+        if result.setup == "eye-in-hand":
+            rec.log("base/target", _tf(rr, result.Z), rr.TransformAxes3D(0.08), static=True)
+        else:
+            rec.log(
+                "base/cam",
+                _tf(rr, result.X),
+                rr.TransformAxes3D(0.08),
+                rr.Pinhole(focal_length=500.0, width=640, height=480, image_plane_distance=0.05),
+                static=True,
+            )
+        for k, sid in enumerate(result.station_ids):
+            s = by_id[sid]
+            rec.set_time("station", sequence=k)
+            ee = f"base/ee_{sid}"
+            rec.log(ee, _tf(rr, s.T_base_ee), rr.TransformAxes3D(0.05))
+            if result.setup == "eye-in-hand":
+                rec.log(
+                    f"{ee}/cam",
+                    _tf(rr, result.X),
+                    rr.TransformAxes3D(0.04),
+                    rr.Pinhole(
+                        focal_length=500.0, width=640, height=480, image_plane_distance=0.03
+                    ),
+                )
+                rec.log(f"{ee}/cam/target_seen", _tf(rr, s.T_cam_target), rr.TransformAxes3D(0.03))
+            else:
+                rec.log(f"{ee}/target", _tf(rr, result.Z), rr.TransformAxes3D(0.04))
+                rec.log(
+                    f"base/cam/target_seen_{sid}", _tf(rr, s.T_cam_target), rr.TransformAxes3D(0.03)
+                )
+        rec.flush()
+        del rec
