@@ -28,23 +28,22 @@ VISP_EMC = np.array(
 )
 
 
-def test_visp_franka_eye_in_hand(shared_datasets, tmp_path):
+@pytest.fixture
+def visp_files(shared_datasets, tmp_path):
+    """The ViSP eye-in-hand folder, its camera (franka_camera.xml: factory intrinsics, no
+    distortion) as a calibkit camera file, and the 9x6 / 23.6 mm chessboard spec."""
     d = shared_datasets / "visp_handeye_franka" / "data-eye-in-hand"
-    # franka_camera.xml: factory intrinsics, no distortion
-    cam = CameraModel(
-        K=np.array(
-            [
-                [607.5931396484375, 0, 323.46282958984375],
-                [0, 607.574951171875, 243.25529479980469],
-                [0, 0, 1],
-            ]
-        ),
-        dist=np.zeros(5),
-        model="plumb_bob",
-        width=640,
-        height=480,
+    K = np.array(
+        [
+            [607.5931396484375, 0, 323.46282958984375],
+            [0, 607.574951171875, 243.25529479980469],
+            [0, 0, 1],
+        ]
     )
-    save_camera(tmp_path / "cam.yaml", cam)
+    save_camera(
+        tmp_path / "cam.yaml",
+        CameraModel(K=K, dist=np.zeros(5), model="plumb_bob", width=640, height=480),
+    )
     write_yaml(
         tmp_path / "board.yaml",
         {
@@ -54,9 +53,12 @@ def test_visp_franka_eye_in_hand(shared_datasets, tmp_path):
             "square_size_m": 0.0236,
         },
     )
-    poses, failures, cam, corners = board_poses_from_images(
-        str(d), tmp_path / "cam.yaml", tmp_path / "board.yaml"
-    )
+    return d, tmp_path / "cam.yaml", tmp_path / "board.yaml"
+
+
+def test_visp_franka_eye_in_hand(visp_files):
+    d, cam_path, board_path = visp_files
+    poses, failures, cam, corners = board_poses_from_images(str(d), cam_path, board_path)
     assert not failures and len(poses) == 8
     st = [
         Station(
@@ -116,35 +118,12 @@ def test_camodocal_noisy_pairs(shared_datasets):
     assert res.rms_rotation_deg > 0.5  # residuals reported honestly (noisy data)
 
 
-def test_cli_visp_images(shared_datasets, tmp_path):
+def test_cli_visp_images(visp_files, tmp_path):
     from conftest import run_cli
 
     from calibkit.io import PoseTable, read_yaml, write_poses_csv
 
-    d = shared_datasets / "visp_handeye_franka" / "data-eye-in-hand"
-    cam = CameraModel(
-        K=np.array(
-            [
-                [607.5931396484375, 0, 323.46282958984375],
-                [0, 607.574951171875, 243.25529479980469],
-                [0, 0, 1],
-            ]
-        ),
-        dist=np.zeros(5),
-        model="plumb_bob",
-        width=640,
-        height=480,
-    )
-    save_camera(tmp_path / "cam.yaml", cam)
-    write_yaml(
-        tmp_path / "board.yaml",
-        {
-            "kind": "target",
-            "type": "checkerboard",
-            "inner_corners": [9, 6],
-            "square_size_m": 0.0236,
-        },
-    )
+    d, cam_path, board_path = visp_files
     T = np.array([read_visp_pose_vector(d / f"franka_pose_rPe_{k}.yaml") for k in range(1, 9)])
     write_poses_csv(
         tmp_path / "robot.csv", PoseTable(T=T, ids=tuple(f"franka_image-{k}" for k in range(1, 9)))
@@ -158,9 +137,9 @@ def test_cli_visp_images(shared_datasets, tmp_path):
         "--images",
         str(d / "*.png"),
         "--camera",
-        str(tmp_path / "cam.yaml"),
+        str(cam_path),
         "--target",
-        str(tmp_path / "board.yaml"),
+        str(board_path),
         "-o",
         str(tmp_path / "he.yaml"),
     )
@@ -183,9 +162,9 @@ def test_cli_visp_images(shared_datasets, tmp_path):
         "--images",
         str(d / "*.png"),
         "--camera",
-        str(tmp_path / "cam.yaml"),
+        str(cam_path),
         "--target",
-        str(tmp_path / "board.yaml"),
+        str(board_path),
         "-o",
         str(tmp_path / "he2.yaml"),
     )
