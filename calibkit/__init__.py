@@ -17,9 +17,18 @@ __version__ = "0.1.0"
 
 _SUBMODULES = {
     "camera",
+    "detect",
     "errors",
+    "formats",
     "geometry",
+    "handeye",
+    "intrinsics",
     "io",
+    "kinematics",
+    "localize",
+    "report",
+    "synthetic",
+    "targets",
 }
 
 __all__ = ["__version__", *sorted(_SUBMODULES)]

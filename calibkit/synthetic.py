@@ -524,3 +524,148 @@ def synth_handeye_corners(
         stations.append(Station(s.id, s.T_base_ee, transform_from_rotvec(rv.ravel(), tv.ravel())))
         corners[s.id] = BoardCorners(object_points=P, image_points=uv)
     return stations, corners, truth
+
+
+# --------------------------------------------------------------------------- RGB-D scenes
+
+
+#: Fraction of an object's disc hidden by its occluder, per level (uniform range).
+OCCLUSION_LEVELS: dict[str, tuple[float, float]] = {
+    "none": (0.0, 0.0),
+    "slight": (0.1, 0.25),
+    "moderate": (0.3, 0.5),
+    "severe": (0.55, 0.7),
+}
+
+
+def render_scene_frame(
+    camera: CameraModel,
+    rng: np.random.Generator,
+    *,
+    n_objects: int = 4,
+    occlusion: str = "moderate",
+    radius_m: tuple[float, float] = (0.03, 0.045),
+    distance_m: tuple[float, float] = (0.4, 1.0),
+    depth_noise: tuple[float, float] = (0.0015, 0.0015),
+    hole_fraction: float = 0.03,
+    background_m: float = 1.6,
+) -> dict[str, Any]:
+    """One synthetic RGB-D frame of spherical objects (fruit) partly hidden by occluders (leaves).
+
+    Depth is ray-cast: spheres, fronto-parallel disc occluders 2–8 cm in front of their
+    object, a background plane. Depth noise σ(z) = a + b z² (m), random holes and
+    invalid pixels along depth discontinuities, as RGB-D cameras produce. Boxes are the
+    bounding boxes of the *visible* part of each object (what a detector outputs).
+
+    Returns a dict with ``depth_m`` (H, W) float32 (NaN = no depth), ``rgb`` (H, W, 3)
+    uint8, ``boxes`` (n, 4) px, ``centres_cam`` and ``surface_cam`` (n, 3) m,
+    ``radii_m``, ``occlusion_fraction``.
+    """
+    if occlusion not in OCCLUSION_LEVELS:
+        raise InputError(
+            f"unknown occlusion level {occlusion!r}; use one of {', '.join(OCCLUSION_LEVELS)}"
+        )
+    W, H = camera.size
+    uu, vv = np.meshgrid(np.arange(W, dtype=float), np.arange(H, dtype=float))
+    xy = camera.undistort_normalized(camera._normalized_from_pixels(np.stack([uu, vv], axis=-1)))
+    d = np.concatenate([xy, np.ones((H, W, 1))], axis=-1)  # rays with z = 1: hit depth = λ
+    dd = np.sum(d * d, axis=-1)
+    depth = np.full((H, W), background_m)
+    label = np.full((H, W), -1, dtype=int)  # -1 background, k sphere k, 1000+k occluder of k
+    centres: list[np.ndarray] = []
+    radii: list[float] = []
+    placed: list[tuple[np.ndarray, float]] = []
+    tries = 0
+    while len(centres) < n_objects and tries < 200:
+        tries += 1
+        R = rng.uniform(*radius_m)
+        z = rng.uniform(*distance_m)
+        uv = np.array([rng.uniform(0.12, 0.88) * W, rng.uniform(0.12, 0.88) * H])
+        c = camera.unproject(uv[None], z)[0]
+        if not np.all(np.isfinite(c)):
+            continue
+        r_px = camera.fx * R / z
+        if any(np.linalg.norm(uv - q) < 1.3 * (r_px + rq) for q, rq in placed):
+            continue
+        placed.append((uv, r_px))
+        centres.append(c)
+        radii.append(R)
+    for k, (c, R) in enumerate(zip(centres, radii, strict=True)):
+        dc = d @ c
+        disc = dc**2 - dd * (c @ c - R * R)
+        hit = disc > 0
+        lam = np.where(hit, (dc - np.sqrt(np.maximum(disc, 0))) / dd, np.inf)
+        closer = hit & (lam < depth)
+        depth[closer] = lam[closer]
+        label[closer] = k
+    occl = []
+    lo, hi = OCCLUSION_LEVELS[occlusion]
+    for k, (c, R) in enumerate(zip(centres, radii, strict=True)):
+        target = rng.uniform(lo, hi)
+        if target <= 0:
+            occl.append(0.0)
+            continue
+        # A disc of the object's size, shifted sideways so that it hides about `target` of it
+        # (two equal circles at centre distance s·2R overlap ≈ 1 − s·1.27 for small s).
+        z_o = c[2] - R - rng.uniform(0.02, 0.08)
+        ang = rng.uniform(0, 2 * np.pi)
+        s = np.clip((1 - target) / 1.27, 0.0, 1.0)
+        off = 2 * R * s * np.array([np.cos(ang), np.sin(ang), 0.0])
+        co = c * (z_o / c[2]) + off * (z_o / c[2])
+        Ro = R * (z_o / c[2])
+        p = d * z_o
+        inside = np.sum((p - co) ** 2, axis=-1) <= Ro**2
+        closer = inside & (z_o < depth)
+        depth[closer] = z_o
+        label[closer] = 1000 + k
+        occl.append(target)
+    # Measured occlusion fraction: hidden pixels of each sphere's full disc.
+    occ_frac = []
+    boxes = []
+    for k, (c, R) in enumerate(zip(centres, radii, strict=True)):
+        dc = d @ c
+        full = dc**2 - dd * (c @ c - R * R) > 0
+        vis = label == k
+        occ_frac.append(float(1 - vis.sum() / max(full.sum(), 1)))
+        if vis.sum() < 30:
+            boxes.append(np.full(4, np.nan))
+            continue
+        ys, xs = np.nonzero(vis)
+        j = rng.uniform(-2, 2, 4)
+        boxes.append(
+            np.array([xs.min() + j[0], ys.min() + j[1], xs.max() + 1 + j[2], ys.max() + 1 + j[3]])
+        )
+    # Sensor model: noise growing with distance, holes, invalid discontinuities.
+    a, b = depth_noise
+    noisy = depth + rng.normal(0, 1, depth.shape) * (a + b * depth**2)
+    gy, gx = np.gradient(depth)
+    edge = np.hypot(gx, gy) > 0.03
+    edge = (
+        edge
+        | np.roll(edge, 1, 0)
+        | np.roll(edge, -1, 0)
+        | np.roll(edge, 1, 1)
+        | np.roll(edge, -1, 1)
+    )
+    holes = rng.random(depth.shape) < hole_fraction
+    noisy[edge | holes] = np.nan
+    rgb = np.empty((H, W, 3), np.uint8)
+    base = np.where(label[..., None] == -1, np.array([90, 70, 50]), 0)
+    base = np.where(
+        (label >= 0)[..., None] & (label < 1000)[..., None], np.array([200, 40, 35]), base
+    )
+    base = np.where((label >= 1000)[..., None], np.array([40, 150, 50]), base)
+    rgb[:] = np.clip(base + rng.normal(0, 6, base.shape), 0, 255).astype(np.uint8)
+    C = np.array(centres).reshape(-1, 3)
+    Rr = np.array(radii)
+    surface = C - Rr[:, None] * C / np.linalg.norm(C, axis=1, keepdims=True)
+    return {
+        "depth_m": noisy.astype(np.float32),
+        "rgb": rgb,
+        "boxes": np.array(boxes).reshape(-1, 4),
+        "centres_cam": C,
+        "surface_cam": surface,
+        "radii_m": Rr,
+        "occlusion_fraction": np.array(occ_frac),
+        "occlusion_level": occlusion,
+    }

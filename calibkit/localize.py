@@ -1,0 +1,371 @@
+"""Depth → 3D: locate detected objects in the camera frame, then carry them to the robot base.
+
+Status: work in progress (localisation issue). The four baseline estimators are complete;
+the ``sphere`` estimator is accurate on unoccluded objects (1.9 mm RMSE vs centres on
+the synthetic scenes, against 31 mm for ``weighted_centroid``) and under severe
+occlusion, but its choice of surface still fails on some slightly / moderately occluded
+objects; no CLI yet.
+
+Every estimator takes the camera model, a depth image in metres (``NaN`` = no depth,
+aligned to the colour image) and a pixel box ``(x0, y0, x1, y1)`` (inclusive-exclusive,
+pixels), and returns a :class:`Estimate`: the 3D point in the camera frame (m), which
+truth it estimates (``surface`` — the visible surface, what a tape measure gives — or
+``centre`` — the object's centre), and a quality record. Nothing is a per-pixel Python
+loop.
+
+* ``center`` — depth at the box centre pixel (the naive baseline; surface).
+* ``median`` — median of the valid depths in the box; rejected when fewer than
+  ``min_valid_ratio`` (30 %) of its pixels have depth (surface).
+* ``roi_median`` — the same inside the box shrunk by ``shrink`` about its centre (surface).
+* ``weighted_centroid`` — weights ``exp(−r²/(2σ²)) · exp(−|d − d̄|/κ)`` with σ = W/4 and
+  κ = 25 mm, weighted mean of the back-projected pixels (surface).
+* ``sphere`` (calibkit's) — splits the box's depths into surfaces at depth gaps, keeps the
+  surface that is large and central and fits a sphere of the prior radius to it (robust
+  Gauss–Newton with a radius prior), returning the *centre*: an occluder in front is
+  another surface and is dropped; the fit recovers the centre hidden one radius behind the
+  visible skin.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from calibkit.camera import CameraModel
+from calibkit.errors import InputError
+
+__all__ = ["ESTIMATORS", "Estimate", "depth_from_uint16", "estimate", "to_base"]
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A located object. ``p_cam`` is NaN when ``status == 'rejected'``."""
+
+    p_cam: np.ndarray
+    status: str
+    valid_ratio: float
+    truth: str  # "surface" | "centre"
+    reason: str = ""
+    spread_m: float = float("nan")
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def depth_from_uint16(raw: np.ndarray, scale_m_per_unit: float) -> np.ndarray:
+    """uint16 depth (0 = no depth) → float32 metres with NaN holes."""
+    if raw.dtype != np.uint16:
+        raise InputError(f"expected a uint16 depth image, got {raw.dtype}")
+    if not scale_m_per_unit > 0:
+        raise InputError(f"depth scale must be positive, got {scale_m_per_unit}")
+    d = raw.astype(np.float32) * np.float32(scale_m_per_unit)
+    d[raw == 0] = np.nan
+    return d
+
+
+def _box_pixels(
+    depth: np.ndarray, box: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int, int, int]]:
+    """Integer box clipped to the image, pixel grids (u, v) and depths inside it."""
+    h, w = depth.shape
+    x0, y0, x1, y1 = (float(v) for v in np.asarray(box, dtype=float).reshape(4))
+    if not (np.isfinite([x0, y0, x1, y1]).all() and x1 > x0 and y1 > y0):
+        raise InputError(f"box {list(box)} is empty or not finite")  # type: ignore[arg-type]
+    if x1 <= 0 or y1 <= 0 or x0 >= w or y0 >= h:
+        raise InputError(f"box {[x0, y0, x1, y1]} lies outside the {w}x{h} image")
+    X0, Y0 = max(0, int(np.floor(x0))), max(0, int(np.floor(y0)))
+    X1, Y1 = min(w, int(np.ceil(x1))), min(h, int(np.ceil(y1)))
+    vv, uu = np.mgrid[Y0:Y1, X0:X1]
+    return uu.astype(float), vv.astype(float), depth[Y0:Y1, X0:X1], (X0, Y0, X1, Y1)
+
+
+def _reject(reason: str, ratio: float, truth: str) -> Estimate:
+    return Estimate(np.full(3, np.nan), "rejected", ratio, truth, reason)
+
+
+def est_center(camera: CameraModel, depth: np.ndarray, box: npt.ArrayLike, **_: Any) -> Estimate:
+    _, _, d, _ = _box_pixels(depth, box)
+    ratio = float(np.mean(np.isfinite(d)))
+    b = np.asarray(box, float)
+    uc, vc = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
+    z = depth[
+        int(np.clip(round(vc), 0, depth.shape[0] - 1)),
+        int(np.clip(round(uc), 0, depth.shape[1] - 1)),
+    ]
+    if not np.isfinite(z) or z <= 0:
+        return _reject("no depth at the box centre", ratio, "surface")
+    return Estimate(camera.unproject([uc, vc], z), "ok", ratio, "surface")
+
+
+def _median_in(
+    camera: CameraModel, depth: np.ndarray, box: np.ndarray, min_valid_ratio: float, truth: str
+) -> Estimate:
+    _, _, d, _ = _box_pixels(depth, box)
+    ok = np.isfinite(d) & (d > 0)
+    ratio = float(ok.mean())
+    if ratio < min_valid_ratio:
+        return _reject(
+            f"only {100 * ratio:.0f} % of the box has depth (< {100 * min_valid_ratio:.0f} %)",
+            ratio,
+            truth,
+        )
+    z = float(np.median(d[ok]))
+    uc, vc = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
+    mad = float(np.median(np.abs(d[ok] - z)))
+    return Estimate(camera.unproject([uc, vc], z), "ok", ratio, truth, spread_m=1.4826 * mad)
+
+
+def est_median(
+    camera: CameraModel,
+    depth: np.ndarray,
+    box: npt.ArrayLike,
+    *,
+    min_valid_ratio: float = 0.3,
+    **_: Any,
+) -> Estimate:
+    return _median_in(camera, depth, np.asarray(box, float), min_valid_ratio, "surface")
+
+
+def est_roi_median(
+    camera: CameraModel,
+    depth: np.ndarray,
+    box: npt.ArrayLike,
+    *,
+    shrink: float = 0.5,
+    min_valid_ratio: float = 0.3,
+    **_: Any,
+) -> Estimate:
+    b = np.asarray(box, float)
+    c = 0.5 * (b[:2] + b[2:])
+    half = 0.5 * shrink * (b[2:] - b[:2])
+    return _median_in(
+        camera, depth, np.concatenate([c - half, c + half]), min_valid_ratio, "surface"
+    )
+
+
+def est_weighted_centroid(
+    camera: CameraModel,
+    depth: np.ndarray,
+    box: npt.ArrayLike,
+    *,
+    kappa_m: float = 0.025,
+    min_valid_ratio: float = 0.3,
+    **_: Any,
+) -> Estimate:
+    b = np.asarray(box, float)
+    uu, vv, d, _ = _box_pixels(depth, b)
+    ok = np.isfinite(d) & (d > 0)
+    ratio = float(ok.mean())
+    if ratio < min_valid_ratio:
+        return _reject(
+            f"only {100 * ratio:.0f} % of the box has depth (< {100 * min_valid_ratio:.0f} %)",
+            ratio,
+            "surface",
+        )
+    uc, vc = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
+    sigma = (b[2] - b[0]) / 4.0
+    u, v, z = uu[ok], vv[ok], d[ok].astype(float)
+    dbar = float(np.median(z))
+    w = np.exp(-((u - uc) ** 2 + (v - vc) ** 2) / (2 * sigma**2)) * np.exp(
+        -np.abs(z - dbar) / kappa_m
+    )
+    P = camera.unproject(np.stack([u, v], axis=-1), z)
+    good = np.isfinite(P).all(axis=1)
+    w, P = w[good], P[good]
+    p = (w[:, None] * P).sum(axis=0) / w.sum()
+    return Estimate(
+        p,
+        "ok",
+        ratio,
+        "surface",
+        spread_m=float(np.sqrt(np.average(np.sum((P - p) ** 2, axis=1), weights=w))),
+    )
+
+
+def est_sphere(
+    camera: CameraModel,
+    depth: np.ndarray,
+    box: npt.ArrayLike,
+    *,
+    radius_m: float = 0.035,
+    radius_sigma_m: float | None = None,
+    gap_m: float | None = None,
+    min_valid_ratio: float = 0.05,
+    min_points: int = 30,
+    background_gap_m: float = 0.25,
+    **_: Any,
+) -> Estimate:
+    """Centre of a roughly spherical object (fruit) of prior radius ``radius_m``.
+
+    1. Back-project the valid pixels of the box.
+    2. Split the box into surfaces: connected regions without depth jumps larger than
+       ``gap_m`` (default max(1 cm, 5 robust σ of neighbour differences)); the occluder
+       in front and the background behind are surfaces of their own.
+    3. Fit a sphere to each surface (Gauss–Newton on ``|p − c| − r`` with Huber weights
+       and a prior ``r ~ N(radius_m, radius_sigma_m²)``, default σ = 25 % of the radius,
+       starting one radius behind the surface) and keep the most sphere-like one (residual
+       and radius against the prior); the far background is a candidate only when alone.
+    """
+    b = np.asarray(box, float)
+    uu, vv, d, _ = _box_pixels(depth, b)
+    ok = np.isfinite(d) & (d > 0)
+    ratio = float(ok.mean())
+    if ratio < min_valid_ratio or ok.sum() < min_points:
+        return _reject(
+            f"only {int(ok.sum())} pixels ({100 * ratio:.0f} %) of the box have depth",
+            ratio,
+            "centre",
+        )
+    from scipy import ndimage
+
+    # Surfaces = 4-connected regions without depth jumps: a neighbour differing by more than
+    # `gap` (default max(1 cm, 5 robust σ of neighbour differences)) is a boundary.
+    dz_u = np.abs(np.diff(d, axis=1))
+    dz_v = np.abs(np.diff(d, axis=0))
+    # Depth noise from second differences (they cancel the surface slope): var = 6 σ².
+    d2 = np.abs(d[:, :-2] - 2 * d[:, 1:-1] + d[:, 2:])
+    d2 = d2[np.isfinite(d2)]
+    sigma_z = 1.4826 * float(np.median(d2)) / np.sqrt(6) if d2.size else 0.003
+    gap = gap_m if gap_m is not None else max(0.006, 4 * np.sqrt(2) * sigma_z)
+    jump = np.zeros(d.shape, dtype=bool)
+    ju = ~(dz_u <= gap)  # NaN neighbours count as jumps
+    jv = ~(dz_v <= gap)
+    jump[:, :-1] |= ju
+    jump[:, 1:] |= ju
+    jump[:-1, :] |= jv
+    jump[1:, :] |= jv
+    regions, n_regions = ndimage.label(ok & ~jump)
+    u, v, z = uu[ok], vv[ok], d[ok].astype(float)
+    labels = regions[ok] - 1  # -1: boundary pixels, left out
+    s_r = radius_sigma_m if radius_sigma_m is not None else 0.25 * radius_m
+    best: tuple[float, np.ndarray, float, float, int] | None = None
+    # Surfaces near to far; a box around an object shows the background behind it at its
+    # corners, so the farthest surface is a candidate only when it is the only one.
+    big = [lab for lab in range(n_regions) if np.sum(labels == lab) >= min_points]
+    # Background: regions more than `background_gap_m` behind the nearest region that holds
+    # at least a tenth of the box's depth pixels.
+    sizes = {lab: int(np.sum(labels == lab)) for lab in big}
+    meds = {lab: float(np.median(z[labels == lab])) for lab in big}
+    substantial = [lab for lab in big if sizes[lab] >= 0.1 * ok.sum()]
+    if substantial:
+        z_near = min(meds[lab] for lab in substantial)
+        fg = [lab for lab in big if meds[lab] <= z_near + background_gap_m]
+        big = fg or big
+    for lab in big:
+        m = labels == lab
+        P = camera.unproject(np.stack([u[m], v[m]], axis=-1), z[m])
+        P = P[np.isfinite(P).all(axis=1)]
+        if len(P) < min_points:
+            continue
+        fit = _fit_sphere(P, radius_m, s_r)
+        if fit is None:
+            continue
+        c, r, noise = fit
+        # Score: how sphere-like the surface is (residual σ relative to the best attainable,
+        # radius against the prior), with a mild preference for large surfaces. An occluder
+        # (leaf, branch) is flat or of the wrong size; the background is far too flat.
+        cost = np.log(noise) + 0.5 * ((r - radius_m) / s_r) ** 2 - 0.1 * np.log(len(P))
+        if best is None or cost < best[0]:
+            best = (float(cost), c, r, noise, len(P))
+    if best is None:
+        return _reject(
+            "no surface with enough depth pixels in the box fits a sphere", ratio, "centre"
+        )
+    _, c, r, noise, n_pts = best
+    return Estimate(
+        c,
+        "ok",
+        ratio,
+        "centre",
+        spread_m=noise,
+        extra={"radius_m": float(r), "surface_points": n_pts, "surfaces": int(n_regions)},
+    )
+
+
+def _fit_sphere(
+    P: np.ndarray, radius_m: float, s_r: float
+) -> tuple[np.ndarray, float, float] | None:
+    """Robust Gauss–Newton sphere fit with a radius prior; (centre, radius, residual σ) or None."""
+    med = np.median(P, axis=0)
+    ray = med / np.linalg.norm(med)
+    c = med + radius_m * ray
+    r = radius_m
+    noise = max(float(np.median(np.abs(np.linalg.norm(P - c, axis=1) - r))) * 1.4826, 1e-4)
+    for _ in range(30):
+        diff = P - c
+        dist = np.linalg.norm(diff, axis=1)
+        e = dist - r
+        k = 2.0 * noise
+        w = np.where(np.abs(e) <= k, 1.0, k / np.maximum(np.abs(e), 1e-12))
+        J = np.concatenate(
+            [-diff / np.maximum(dist, 1e-12)[:, None], -np.ones((len(P), 1))], axis=1
+        )
+        Jw = J * w[:, None]
+        A = Jw.T @ J / noise**2
+        g = Jw.T @ e / noise**2
+        A[3, 3] += 1 / s_r**2
+        g[3] += (r - radius_m) / s_r**2
+        try:
+            step = -np.linalg.solve(A, g)
+        except np.linalg.LinAlgError:
+            return None
+        c, r = c + step[:3], r + step[3]
+        noise = max(float(np.median(np.abs(np.linalg.norm(P - c, axis=1) - r))) * 1.4826, 1e-4)
+        if np.linalg.norm(step) < 1e-7:
+            break
+    if not (np.isfinite(c).all() and 0 < r < 4 * radius_m):
+        return None
+    if np.dot(c, ray) < np.dot(med, ray):  # the centre lies behind the visible surface
+        c = med + r * ray
+    return c, float(r), noise
+
+
+ESTIMATORS: dict[str, Callable[..., Estimate]] = {
+    "center": est_center,
+    "median": est_median,
+    "roi_median": est_roi_median,
+    "weighted_centroid": est_weighted_centroid,
+    "sphere": est_sphere,
+}
+
+
+def estimate(
+    method: str, camera: CameraModel, depth: np.ndarray, box: npt.ArrayLike, **params: Any
+) -> Estimate:
+    """Run estimator ``method`` (see :data:`ESTIMATORS`) on one box.
+
+    Raises
+    ------
+    InputError
+        Unknown method, depth image size different from the camera's, a box outside
+        the image. A box without enough depth is *rejected* (status and reason), not an error.
+    """
+    if method not in ESTIMATORS:
+        raise InputError(f"unknown estimator {method!r}; use one of {', '.join(ESTIMATORS)}")
+    if depth.shape != (camera.height, camera.width):
+        raise InputError(
+            f"depth image is {depth.shape[1]}x{depth.shape[0]}, the camera is {camera.width}x{camera.height}"
+        )
+    return ESTIMATORS[method](camera, depth, box, **params)
+
+
+def to_base(
+    p_cam: npt.ArrayLike,
+    *,
+    T_base_cam: np.ndarray | None = None,
+    T_base_ee: np.ndarray | None = None,
+    T_ee_cam: np.ndarray | None = None,
+) -> np.ndarray:
+    """Camera-frame points (..., 3) → base frame, eye-to-hand (``T_base_cam``) or
+    eye-in-hand (``T_base_ee`` at capture time and ``T_ee_cam``)."""
+    from calibkit.geometry import transform_points
+
+    if T_base_cam is None:
+        if T_base_ee is None or T_ee_cam is None:
+            raise InputError(
+                "give T_base_cam (eye-to-hand) or T_base_ee and T_ee_cam (eye-in-hand)"
+            )
+        T_base_cam = T_base_ee @ T_ee_cam
+    return transform_points(T_base_cam, p_cam)

@@ -1,0 +1,104 @@
+"""Localisation estimators on synthetic RGB-D frames with known object centres."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from calibkit.camera import CameraModel
+from calibkit.errors import InputError
+from calibkit.geometry import make_transform, matrix_from_rotvec, transform_points
+from calibkit.localize import ESTIMATORS, depth_from_uint16, estimate, to_base
+from calibkit.synthetic import render_scene_frame
+
+CAM = CameraModel(
+    K=np.array([[615.0, 0, 319.5], [0, 615.0, 239.5], [0, 0, 1]]),
+    dist=np.zeros(5),
+    model="plumb_bob",
+    width=640,
+    height=480,
+)
+
+
+@pytest.fixture(scope="module")
+def frames():
+    rng = np.random.default_rng(0)
+    return [render_scene_frame(CAM, rng, occlusion="none") for _ in range(6)]
+
+
+def _errors(frames, method, truth_key, **kw):
+    e = []
+    for fr in frames:
+        for b, c in zip(fr["boxes"], fr[truth_key], strict=True):
+            if np.all(np.isfinite(b)):
+                est = estimate(method, CAM, fr["depth_m"], b, **kw)
+                assert est.status == "ok", est.reason
+                e.append(np.linalg.norm(est.p_cam - c))
+    return np.array(e)
+
+
+def test_surface_estimators_find_the_visible_surface(frames):
+    # Unoccluded spheres: median depth and the weighted centroid estimate the near surface
+    # to within the depth noise and the sphere's curvature (a few mm), not the centre.
+    for m in ("median", "weighted_centroid"):
+        e_surf = _errors(frames, m, "surface_cam")
+        e_cent = _errors(frames, m, "centres_cam")
+        assert np.sqrt(np.mean(e_surf**2)) < 0.015
+        assert np.sqrt(np.mean(e_cent**2)) > 0.02  # about one radius off the centre
+
+
+def test_sphere_estimator_recovers_centres_unoccluded(frames):
+    e = _errors(frames, "sphere", "centres_cam", radius_m=0.0375)
+    assert np.sqrt(np.mean(e**2)) < 0.005
+    e_wc = _errors(frames, "weighted_centroid", "centres_cam")
+    assert np.sqrt(np.mean(e**2)) < 0.3 * np.sqrt(np.mean(e_wc**2))
+
+
+def test_truth_labels():
+    fr = render_scene_frame(CAM, np.random.default_rng(1), occlusion="none")
+    b = fr["boxes"][0]
+    assert estimate("median", CAM, fr["depth_m"], b).truth == "surface"
+    assert estimate("sphere", CAM, fr["depth_m"], b).truth == "centre"
+
+
+def test_all_zero_depth_box_is_rejected_with_reason():
+    depth = np.full((480, 640), np.nan, np.float32)
+    for m in ESTIMATORS:
+        est = estimate(m, CAM, depth, [100, 100, 160, 160])
+        assert est.status == "rejected" and est.reason and np.all(np.isnan(est.p_cam))
+
+
+def test_sparse_depth_rejected_below_30_percent():
+    depth = np.full((480, 640), np.nan, np.float32)
+    depth[100:160, 100:115] = 0.8  # 25 % of the box
+    est = estimate("median", CAM, depth, [100, 100, 160, 160])
+    assert est.status == "rejected" and "25 %" in est.reason
+    assert estimate("median", CAM, depth, [100, 100, 160, 160], min_valid_ratio=0.2).status == "ok"
+
+
+def test_bad_inputs():
+    depth = np.ones((240, 320), np.float32)
+    with pytest.raises(InputError, match="depth image is 320x240, the camera is 640x480"):
+        estimate("median", CAM, depth, [0, 0, 10, 10])
+    depth = np.ones((480, 640), np.float32)
+    with pytest.raises(InputError, match="outside the 640x480 image"):
+        estimate("median", CAM, depth, [700, 10, 720, 30])
+    with pytest.raises(InputError, match="unknown estimator"):
+        estimate("mean", CAM, depth, [0, 0, 10, 10])
+    with pytest.raises(InputError, match="uint16"):
+        depth_from_uint16(depth, 0.001)
+
+
+def test_depth_from_uint16_and_frames():
+    raw = np.array([[0, 1000], [2500, 65535]], np.uint16)
+    d = depth_from_uint16(raw, 0.001)
+    assert np.isnan(d[0, 0]) and d[0, 1] == pytest.approx(1.0) and d[1, 0] == pytest.approx(2.5)
+    T_ee_cam = make_transform(matrix_from_rotvec([0, 0, np.pi / 2]), [0.05, 0, 0.03])
+    T_base_ee = make_transform(matrix_from_rotvec([np.pi, 0, 0]), [0.4, 0.1, 0.6])
+    p = np.array([0.01, 0.02, 0.5])
+    assert np.allclose(
+        to_base(p, T_base_ee=T_base_ee, T_ee_cam=T_ee_cam),
+        transform_points(T_base_ee @ T_ee_cam, p),
+    )
+    with pytest.raises(InputError, match="T_base_cam"):
+        to_base(p)
