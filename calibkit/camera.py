@@ -201,6 +201,8 @@ class CameraModel:
     def distort_normalized(self, xy: npt.ArrayLike) -> np.ndarray:
         """Apply lens distortion to normalised coordinates ``(x, y) = (X/Z, Y/Z)``, shape (..., 2)."""
         xy = np.asarray(xy, dtype=float)
+        if not np.any(self.dist):
+            return xy.copy()
         x, y = xy[..., 0], xy[..., 1]
         if self.model == "fisheye":
             k1, k2, k3, k4 = self.dist
@@ -271,6 +273,18 @@ class CameraModel:
         out = float(to_radius(a))
         return out
 
+    @functools.cached_property
+    def normalized_grid(self) -> np.ndarray:
+        """Undistorted normalised coordinates ``(X/Z, Y/Z)`` of every pixel centre, shape
+        (height, width, 2) (NaN outside the valid field); computed once per camera. A point
+        at pixel (u, v) with depth z is ``z · (grid[v, u, 0], grid[v, u, 1], 1)``."""
+        uu, vv = np.meshgrid(
+            np.arange(self.width, dtype=float), np.arange(self.height, dtype=float)
+        )
+        g = self.undistort_normalized(self._normalized_from_pixels(np.stack([uu, vv], axis=-1)))
+        g.setflags(write=False)
+        return g
+
     def undistort_normalized(self, xy_d: npt.ArrayLike) -> np.ndarray:
         """Invert lens distortion: distorted normalised coordinates (..., 2) → ideal ones.
 
@@ -279,6 +293,8 @@ class CameraModel:
         whose solution lies outside :meth:`valid_radius_normalized`, are NaN.
         """
         xyd = np.asarray(xy_d, dtype=float)
+        if not np.any(self.dist):  # no distortion: the inverse is the identity
+            return xyd.copy()
         shape = xyd.shape
         xyd = xyd.reshape(-1, 2)
         if self.model == "fisheye":

@@ -1,10 +1,5 @@
 """Depth → 3D: locate detected objects in the camera frame, then carry them to the robot base.
 
-Status: work in progress (localisation issue). The four baseline estimators are complete;
-the ``sphere`` estimator is accurate on unoccluded objects (1.9 mm RMSE vs centres on
-the synthetic scenes, against 31 mm for ``weighted_centroid``) and under severe
-occlusion, but its choice of surface still fails on some slightly / moderately occluded
-objects; no CLI yet.
 
 Every estimator takes the camera model, a depth image in metres (``NaN`` = no depth,
 aligned to the colour image) and a pixel box ``(x0, y0, x1, y1)`` (inclusive-exclusive,
@@ -155,7 +150,7 @@ def est_weighted_centroid(
     **_: Any,
 ) -> Estimate:
     b = np.asarray(box, float)
-    uu, vv, d, _ = _box_pixels(depth, b)
+    _, _, d, (X0, Y0, X1, Y1) = _box_pixels(depth, b)
     ok = np.isfinite(d) & (d > 0)
     ratio = float(ok.mean())
     if ratio < min_valid_ratio:
@@ -166,21 +161,20 @@ def est_weighted_centroid(
         )
     uc, vc = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
     sigma = (b[2] - b[0]) / 4.0
-    u, v, z = uu[ok], vv[ok], d[ok].astype(float)
+    z = d[ok].astype(float)
     dbar = float(np.median(z))
-    w = np.exp(-((u - uc) ** 2 + (v - vc) ** 2) / (2 * sigma**2)) * np.exp(
-        -np.abs(z - dbar) / kappa_m
-    )
-    P = camera.unproject(np.stack([u, v], axis=-1), z)
-    good = np.isfinite(P).all(axis=1)
-    w, P = w[good], P[good]
-    p = (w[:, None] * P).sum(axis=0) / w.sum()
+    # The spatial weight is separable in u and v.
+    wu = np.exp(-((np.arange(X0, X1) - uc) ** 2) / (2 * sigma**2))
+    wv = np.exp(-((np.arange(Y0, Y1) - vc) ** 2) / (2 * sigma**2))
+    w = (wv[:, None] * wu[None, :])[ok] * np.exp(-np.abs(z - dbar) / kappa_m)
+    xy = camera.normalized_grid[Y0:Y1, X0:X1][ok]
+    good = np.isfinite(xy).all(axis=1)
+    w, xy, z = w[good], xy[good], z[good]
+    P = np.column_stack([xy * z[:, None], z])
+    sw = w.sum()
+    p = (w @ P) / sw
     return Estimate(
-        p,
-        "ok",
-        ratio,
-        "surface",
-        spread_m=float(np.sqrt(np.average(np.sum((P - p) ** 2, axis=1), weights=w))),
+        p, "ok", ratio, "surface", spread_m=float(np.sqrt((w @ np.sum((P - p) ** 2, axis=1)) / sw))
     )
 
 
@@ -195,6 +189,7 @@ def est_sphere(
     min_valid_ratio: float = 0.05,
     min_points: int = 30,
     background_gap_m: float = 0.25,
+    max_fit_points: int = 800,
     **_: Any,
 ) -> Estimate:
     """Centre of a roughly spherical object (fruit) of prior radius ``radius_m``.
@@ -240,6 +235,7 @@ def est_sphere(
     u, v, z = uu[ok], vv[ok], d[ok].astype(float)
     labels = regions[ok] - 1  # -1: boundary pixels, left out
     s_r = radius_sigma_m if radius_sigma_m is not None else 0.25 * radius_m
+    W, H = b[2] - b[0], b[3] - b[1]
     best: tuple[float, np.ndarray, float, float, int] | None = None
     # Surfaces near to far; a box around an object shows the background behind it at its
     # corners, so the farthest surface is a candidate only when it is the only one.
@@ -253,20 +249,47 @@ def est_sphere(
         z_near = min(meds[lab] for lab in substantial)
         fg = [lab for lab in big if meds[lab] <= z_near + background_gap_m]
         big = fg or big
+    # Fragments (a few dozen pixels fit any small sphere) are not candidates.
+    if big:
+        largest = max(sizes[lab] for lab in big)
+        big = [lab for lab in big if sizes[lab] >= 0.15 * largest]
+    X0, Y0 = int(uu[0, 0]), int(vv[0, 0])
+    grid = camera.normalized_grid[Y0 : Y0 + d.shape[0], X0 : X0 + d.shape[1]][ok]
     for lab in big:
         m = labels == lab
-        P = camera.unproject(np.stack([u[m], v[m]], axis=-1), z[m])
+        P = np.column_stack([grid[m] * z[m][:, None], z[m]])
         P = P[np.isfinite(P).all(axis=1)]
         if len(P) < min_points:
             continue
-        fit = _fit_sphere(P, radius_m, s_r)
+        step = max(1, len(P) // max_fit_points)  # an even subsample is plenty for 4 unknowns
+        fit = _fit_sphere(P[::step], radius_m, s_r)
         if fit is None:
             continue
         c, r, noise = fit
-        # Score: how sphere-like the surface is (residual σ relative to the best attainable,
-        # radius against the prior), with a mild preference for large surfaces. An occluder
-        # (leaf, branch) is flat or of the wrong size; the background is far too flat.
-        cost = np.log(noise) + 0.5 * ((r - radius_m) / s_r) ** 2 - 0.1 * np.log(len(P))
+        # The centre must project near the box and lie within a radius or two behind the surface.
+        uv_c = camera.project(c[None])[0]
+        z_surf = float(np.median(P[:, 2]))
+        if not (
+            np.all(np.isfinite(uv_c))
+            and b[0] - 0.5 * W <= uv_c[0] <= b[2] + 0.5 * W
+            and b[1] - 0.5 * H <= uv_c[1] <= b[3] + 0.5 * H
+            and z_surf - 0.5 * r <= c[2] <= z_surf + 2.5 * r
+        ):
+            continue
+        # Score: how sphere-like the surface is (residual σ, radius against the prior), and
+        # how much of the box it spans (the detector drew the box around the object's
+        # visible part; a leaf or a neighbour's occluder reaching into the box covers a
+        # corner of it). A small flat patch fits any sphere within the noise, so coverage
+        # decides between sphere-like candidates.
+        span_u = (u[m].max() - u[m].min() + 1) / W
+        span_v = (v[m].max() - v[m].min() + 1) / H
+        coverage = float(np.clip(span_u * span_v, 1e-3, 1.0))
+        cost = (
+            np.log(noise)
+            + 0.5 * ((r - radius_m) / s_r) ** 2
+            - 0.1 * np.log(len(P))
+            - 2.0 * np.log(coverage)
+        )
         if best is None or cost < best[0]:
             best = (float(cost), c, r, noise, len(P))
     if best is None:
@@ -293,7 +316,7 @@ def _fit_sphere(
     c = med + radius_m * ray
     r = radius_m
     noise = max(float(np.median(np.abs(np.linalg.norm(P - c, axis=1) - r))) * 1.4826, 1e-4)
-    for _ in range(30):
+    for _ in range(15):
         diff = P - c
         dist = np.linalg.norm(diff, axis=1)
         e = dist - r
@@ -313,7 +336,7 @@ def _fit_sphere(
             return None
         c, r = c + step[:3], r + step[3]
         noise = max(float(np.median(np.abs(np.linalg.norm(P - c, axis=1) - r))) * 1.4826, 1e-4)
-        if np.linalg.norm(step) < 1e-7:
+        if np.linalg.norm(step) < 1e-6:
             break
     if not (np.isfinite(c).all() and 0 < r < 4 * radius_m):
         return None

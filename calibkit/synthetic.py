@@ -669,3 +669,102 @@ def render_scene_frame(
         "occlusion_fraction": np.array(occ_frac),
         "occlusion_level": occlusion,
     }
+
+
+def make_scene_dataset(
+    out_dir: str | Path,
+    camera: CameraModel,
+    rng: np.random.Generator,
+    *,
+    n_frames: int = 10,
+    occlusion: str = "mixed",
+    n_objects: int = 4,
+    depth_scale_m_per_unit: float = 0.001,
+) -> dict[str, Any]:
+    """Write RGB-D frames with ground truth (see :func:`render_scene_frame`).
+
+    Layout: ``rgb/<frame>.png``, ``depth/<frame>.png`` (uint16, ``depth_scale_m_per_unit``),
+    ``labels/<frame>.txt`` (YOLO), ``boxes.csv`` (pixels), ``truth.csv`` (object centre
+    and visible-surface point in the camera frame, m; radius; occlusion), ``camera.yaml``.
+    ``occlusion="mixed"`` cycles none / slight / moderate / severe over the frames.
+    """
+    import csv
+
+    import cv2
+
+    from calibkit.camera import save_camera
+    from calibkit.io import atomic_path, atomic_write
+
+    out = Path(out_dir)
+    for sub in ("rgb", "depth", "labels"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
+    levels = list(OCCLUSION_LEVELS) if occlusion == "mixed" else [occlusion]
+    rows_b, rows_t = [], []
+    W, H = camera.size
+    for i in range(n_frames):
+        level = levels[i % len(levels)]
+        fr = render_scene_frame(camera, rng, n_objects=n_objects, occlusion=level)
+        name = f"frame_{i:03d}"
+        raw = np.where(
+            np.isfinite(fr["depth_m"]), np.round(fr["depth_m"] / depth_scale_m_per_unit), 0
+        )
+        with atomic_path(out / "depth" / f"{name}.png") as tmp:
+            cv2.imwrite(str(tmp), np.clip(raw, 0, 65535).astype(np.uint16))
+        with atomic_path(out / "rgb" / f"{name}.png") as tmp:
+            cv2.imwrite(str(tmp), cv2.cvtColor(fr["rgb"], cv2.COLOR_RGB2BGR))
+        lines = []
+        k = 0
+        for b, c, s, r, o in zip(
+            fr["boxes"],
+            fr["centres_cam"],
+            fr["surface_cam"],
+            fr["radii_m"],
+            fr["occlusion_fraction"],
+            strict=True,
+        ):
+            if not np.all(np.isfinite(b)):
+                continue
+            lines.append(
+                f"0 {(b[0] + b[2]) / 2 / W:.6f} {(b[1] + b[3]) / 2 / H:.6f} {(b[2] - b[0]) / W:.6f} {(b[3] - b[1]) / H:.6f}"
+            )
+            rows_b.append([name, k, 0, *(f"{v:.2f}" for v in b)])
+            rows_t.append(
+                [
+                    name,
+                    k,
+                    *(f"{v:.6f}" for v in c),
+                    *(f"{v:.6f}" for v in s),
+                    f"{r:.6f}",
+                    f"{o:.4f}",
+                    level,
+                ]
+            )
+            k += 1
+        with atomic_write(out / "labels" / f"{name}.txt") as fh:
+            fh.write("\n".join(lines) + ("\n" if lines else ""))
+    with atomic_write(out / "boxes.csv", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["frame", "box", "class", "x0", "y0", "x1", "y1"])
+        w.writerows(rows_b)
+    with atomic_write(out / "truth.csv", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(
+            [
+                "frame",
+                "box",
+                "x_cam_m",
+                "y_cam_m",
+                "z_cam_m",
+                "surface_x_cam_m",
+                "surface_y_cam_m",
+                "surface_z_cam_m",
+                "radius_m",
+                "occlusion_fraction",
+                "occlusion",
+            ]
+        )
+        w.writerows(rows_t)
+    save_camera(
+        out / "camera.yaml", camera, extra={"depth_scale_m_per_unit": depth_scale_m_per_unit}
+    )
+    return {"frames": n_frames, "objects": len(rows_t)}

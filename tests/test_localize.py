@@ -102,3 +102,149 @@ def test_depth_from_uint16_and_frames():
     )
     with pytest.raises(InputError, match="T_base_cam"):
         to_base(p)
+
+
+@pytest.mark.parametrize("level", ["slight", "moderate", "severe"])
+def test_occlusion_robust_estimator_beats_weighted_centroid(level):
+    """RMSE against the object centres: calibkit's sphere estimator <= 0.3x weighted_centroid;
+    median and weighted_centroid beat the centre pixel."""
+    rng = np.random.default_rng({"slight": 11, "moderate": 12, "severe": 13}[level])
+    frames = [render_scene_frame(CAM, rng, occlusion=level) for _ in range(10)]
+    rmse = {}
+    for m in ESTIMATORS:
+        e = []
+        for fr in frames:
+            for b, c in zip(fr["boxes"], fr["centres_cam"], strict=True):
+                if np.all(np.isfinite(b)):
+                    est = estimate(m, CAM, fr["depth_m"], b, radius_m=0.0375)
+                    if est.status == "ok":
+                        e.append(np.linalg.norm(est.p_cam - c))
+        assert len(e) >= 30
+        rmse[m] = float(np.sqrt(np.mean(np.square(e))))
+    assert rmse["sphere"] <= 0.3 * rmse["weighted_centroid"], rmse
+    assert rmse["median"] < rmse["center"] and rmse["weighted_centroid"] < rmse["center"], rmse
+
+
+def test_cli_synth_scene_and_localize(tmp_path):
+    from conftest import run_cli
+
+    from calibkit.io import read_csv_table
+
+    code, _, err = run_cli(
+        "--quiet",
+        "synth",
+        "scene",
+        "--out",
+        str(tmp_path / "s"),
+        "--frames",
+        "4",
+        "--occlusion",
+        "moderate",
+    )
+    assert code == 0, err
+    code, _out, err = run_cli(
+        "localize",
+        "--camera",
+        str(tmp_path / "s" / "camera.yaml"),
+        "--depth",
+        str(tmp_path / "s" / "depth"),
+        "--boxes",
+        str(tmp_path / "s" / "labels"),
+        "-o",
+        str(tmp_path / "p.csv"),
+    )
+    assert code == 0, err
+    pts = read_csv_table(tmp_path / "p.csv")
+    truth = read_csv_table(tmp_path / "s" / "truth.csv")
+    assert pts.header[:6] == ("frame", "box", "class", "x_cam_m", "y_cam_m", "z_cam_m")
+    got = {(r[0], r[1]): r for r in pts.rows}
+    err_mm = []
+    for r in truth.rows:
+        g = got[(r[0], r[1])]
+        if g[pts.header.index("status")] == "ok":
+            err_mm.append(1000 * np.linalg.norm(np.array(g[3:6], float) - np.array(r[2:5], float)))
+    assert len(err_mm) >= 12 and np.sqrt(np.mean(np.square(err_mm))) < 10
+    # Eye-to-hand chain: base-frame columns.
+    T = make_transform(matrix_from_rotvec([0.1, 0.2, -0.3]), [0.9, -0.1, 0.5])
+    from calibkit.io import write_yaml
+
+    write_yaml(
+        tmp_path / "he.yaml",
+        {"kind": "handeye", "setup": "eye-to-hand", "T_base_cam": {"matrix": T.tolist()}},
+    )
+    code, _, err = run_cli(
+        "localize",
+        "--camera",
+        str(tmp_path / "s" / "camera.yaml"),
+        "--depth",
+        str(tmp_path / "s" / "depth"),
+        "--boxes",
+        str(tmp_path / "s" / "boxes.csv"),
+        "--handeye",
+        str(tmp_path / "he.yaml"),
+        "-o",
+        str(tmp_path / "pb.csv"),
+    )
+    assert code == 0, err
+    pb = read_csv_table(tmp_path / "pb.csv")
+    row = next(r for r in pb.rows if r[pb.header.index("status")] == "ok")
+    p_cam = np.array(row[3:6], float)
+    assert np.allclose(np.array(row[6:9], float), T[:3, :3] @ p_cam + T[:3, 3], atol=1e-5)
+
+
+def test_cli_localize_bad_inputs(tmp_path):
+    import cv2
+    from conftest import run_cli
+
+    from calibkit.camera import save_camera
+
+    save_camera(tmp_path / "cam.yaml", CAM)
+    (tmp_path / "d").mkdir()
+    cv2.imwrite(str(tmp_path / "d" / "f0.png"), np.zeros((240, 320), np.uint16))
+    (tmp_path / "b.csv").write_text("frame,class,x0,y0,x1,y1\nf0,0,10,10,50,50\n")
+    code, _, err = run_cli(
+        "localize",
+        "--camera",
+        str(tmp_path / "cam.yaml"),
+        "--depth",
+        str(tmp_path / "d"),
+        "--boxes",
+        str(tmp_path / "b.csv"),
+        "-o",
+        str(tmp_path / "p.csv"),
+    )
+    assert code == 2 and "depth image is 320x240" in err and not (tmp_path / "p.csv").exists()
+    cv2.imwrite(str(tmp_path / "d" / "f0.png"), np.zeros((480, 640), np.uint16))
+    (tmp_path / "b.csv").write_text(
+        "frame,class,x0,y0,x1,y1\nf0,0,10,10,50,50\nf0,0,700,10,720,50\n"
+    )
+    code, _out, err = run_cli(
+        "localize",
+        "--camera",
+        str(tmp_path / "cam.yaml"),
+        "--depth",
+        str(tmp_path / "d"),
+        "--boxes",
+        str(tmp_path / "b.csv"),
+        "--method",
+        "median",
+        "-o",
+        str(tmp_path / "p.csv"),
+    )
+    assert code == 0, err
+    text = (tmp_path / "p.csv").read_text()
+    assert "rejected,only 0 % of the box has depth" in text and "outside the 640x480 image" in text
+    assert ",0.000000," not in text  # never a 0 m point
+    cv2.imwrite(str(tmp_path / "d" / "f0.png"), np.zeros((480, 640), np.uint8))
+    code, _, err = run_cli(
+        "localize",
+        "--camera",
+        str(tmp_path / "cam.yaml"),
+        "--depth",
+        str(tmp_path / "d"),
+        "--boxes",
+        str(tmp_path / "b.csv"),
+        "-o",
+        str(tmp_path / "p2.csv"),
+    )
+    assert code == 2 and "unknown depth unit" in err

@@ -323,8 +323,10 @@ def synth_intrinsics(
 
 def _register_synth() -> None:
     from calibkit.cli.handeye import synth_handeye
+    from calibkit.cli.localize import synth_scene
 
     synth.add_command(synth_handeye)
+    synth.add_command(synth_scene)
 
 
 _register_synth()

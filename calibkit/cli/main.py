@@ -36,6 +36,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "Hand-eye calibration (eye-in-hand / eye-to-hand).",
     ),
     "inspect": ("calibkit.cli.inspect", "inspect", "Pretty-print and check a calibkit file."),
+    "localize": (
+        "calibkit.cli.localize",
+        "localize",
+        "Locate detected objects in 3D from depth (camera / base frame).",
+    ),
     "intrinsics": (
         "calibkit.cli.intrinsics",
         "intrinsics",

@@ -1,0 +1,105 @@
+"""Localisation speed: frames per second for each estimator, one core.
+
+640x480 depth frames from `calibkit synth scene` style rendering, 20 boxes of about
+60x60 px per frame. Baseline: a straightforward per-pixel Python implementation of the
+weighted centroid (loops over the box's pixels), run on the same boxes.
+Targets (one core): weighted_centroid >= 200 frames/s, sphere (calibkit's) >= 30 frames/s.
+
+Run: .venv/bin/python benchmarks/localize_speed.py [--frames 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from calibkit.camera import CameraModel
+from calibkit.localize import ESTIMATORS, estimate
+from calibkit.synthetic import render_scene_frame
+
+CAM = CameraModel(
+    K=np.array([[615.0, 0, 319.5], [0, 615.0, 239.5], [0, 0, 1]]),
+    dist=np.zeros(5),
+    model="plumb_bob",
+    width=640,
+    height=480,
+)
+
+
+def python_weighted_centroid(
+    depth: np.ndarray, box: np.ndarray, kappa: float = 0.025
+) -> tuple[float, float, float] | None:
+    x0, y0, x1, y1 = (int(v) for v in box)
+    uc, vc = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+    sigma = (box[2] - box[0]) / 4
+    vals = []
+    for v in range(y0, y1):
+        for u in range(x0, x1):
+            z = float(depth[v, u])
+            if z == z and z > 0:
+                vals.append(z)
+    if not vals:
+        return None
+    vals.sort()
+    dbar = vals[len(vals) // 2]
+    sw = sx = sy = sz = 0.0
+    fx, fy, cx, cy = CAM.fx, CAM.fy, CAM.cx, CAM.cy
+    for v in range(y0, y1):
+        for u in range(x0, x1):
+            z = float(depth[v, u])
+            if not (z == z and z > 0):
+                continue
+            w = math.exp(-((u - uc) ** 2 + (v - vc) ** 2) / (2 * sigma * sigma)) * math.exp(
+                -abs(z - dbar) / kappa
+            )
+            sw += w
+            sx += w * (u - cx) / fx * z
+            sy += w * (v - cy) / fy * z
+            sz += w * z
+    return sx / sw, sy / sw, sz / sw
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=30)
+    args = ap.parse_args()
+    rng = np.random.default_rng(0)
+    frames = []
+    for _ in range(args.frames):
+        fr = render_scene_frame(CAM, rng, n_objects=6, occlusion="moderate")
+        # 20 boxes of ~60x60 px per frame: the object boxes, padded with boxes around them.
+        boxes = [b for b in fr["boxes"] if np.all(np.isfinite(b))]
+        while len(boxes) < 20:
+            c = rng.uniform([40, 40], [600, 440])
+            boxes.append(np.array([c[0] - 30, c[1] - 30, c[0] + 30, c[1] + 30]))
+        frames.append((fr["depth_m"], boxes[:20]))
+    print(__doc__.split("\n\n")[0])
+    with threadpool_limits(1):
+        for m in ESTIMATORS:
+            t0 = time.perf_counter()
+            for depth, boxes in frames:
+                for b in boxes:
+                    estimate(m, CAM, depth, b, radius_m=0.0375)
+            dt = time.perf_counter() - t0
+            print(
+                f"  {m:18s} {args.frames / dt:8.1f} frames/s  ({20 * args.frames / dt:8.0f} boxes/s)"
+            )
+            if m == "weighted_centroid":
+                t_wc = dt
+        n = max(3, args.frames // 10)
+        t0 = time.perf_counter()
+        for depth, boxes in frames[:n]:
+            for b in boxes:
+                python_weighted_centroid(depth, b)
+        t_py = (time.perf_counter() - t0) * args.frames / n
+    print(
+        f"  per-pixel Python weighted centroid: {args.frames / t_py:8.1f} frames/s; calibkit is {t_py / t_wc:.0f}x faster"
+    )
+
+
+if __name__ == "__main__":
+    main()

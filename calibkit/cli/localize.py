@@ -1,0 +1,270 @@
+"""``calibkit localize`` and ``calibkit synth scene``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from calibkit.errors import InputError
+
+
+def _depth_files(spec: Path) -> dict[str, Path]:
+    if spec.is_dir():
+        files = sorted(
+            p for p in spec.iterdir() if p.suffix.lower() in (".png", ".tif", ".tiff", ".npy")
+        )
+        if not files:
+            raise InputError(f"{spec}: no depth images (.png uint16, .tif, .npy float metres)")
+        return {p.stem: p for p in files}
+    if spec.is_file():
+        return {spec.stem: spec}
+    raise InputError(f"{spec}: no such depth file or folder")
+
+
+def _read_depth(path: Path, scale: float) -> np.ndarray:
+    import cv2
+
+    from calibkit.localize import depth_from_uint16
+
+    if path.suffix.lower() == ".npy":
+        d = np.load(path)
+        if d.dtype.kind != "f":
+            raise InputError(f"{path}: .npy depth must be float metres, got {d.dtype}")
+        d = d.astype(np.float32)
+        d[~(d > 0)] = np.nan
+        return d
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is None:
+        raise InputError(f"{path}: cannot read depth image")
+    if raw.ndim != 2:
+        raise InputError(
+            f"{path}: depth must be a single-channel image, got {raw.shape[2]} channels"
+        )
+    if raw.dtype == np.uint16:
+        return depth_from_uint16(raw, scale)
+    if raw.dtype == np.float32:
+        d = raw.copy()
+        d[~(d > 0)] = np.nan
+        return d
+    raise InputError(
+        f"{path}: unknown depth unit: {raw.dtype} image (expected uint16 with --depth-scale, or float32 metres)"
+    )
+
+
+@click.command(
+    epilog="""\b
+Examples:
+  calibkit localize --camera cam.yaml --depth scene/depth --boxes scene/labels -o points.csv
+  calibkit localize --camera cam.yaml --depth scene/depth --boxes scene/boxes.csv --method weighted_centroid -o p.csv
+  calibkit localize ... --handeye handeye.yaml --robot-poses robot.csv -o points.csv   # eye-in-hand: base frame
+"""
+)
+@click.option(
+    "--camera", "camera_path", required=True, type=click.Path(dir_okay=False, path_type=Path)
+)
+@click.option(
+    "--depth",
+    "depth_spec",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Depth image or folder (file stem = frame).",
+)
+@click.option(
+    "--boxes",
+    "boxes_spec",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Folder of YOLO label files (stem = frame) or a CSV frame,class,x0,y0,x1,y1.",
+)
+@click.option(
+    "--depth-scale",
+    type=float,
+    default=0.001,
+    show_default=True,
+    help="Metres per unit of uint16 depth (RealSense default 0.001).",
+)
+@click.option(
+    "--method",
+    type=click.Choice(["center", "median", "roi_median", "weighted_centroid", "sphere"]),
+    default="sphere",
+    show_default=True,
+)
+@click.option(
+    "--radius-mm",
+    type=float,
+    default=37.5,
+    show_default=True,
+    help="Object radius prior for --method sphere.",
+)
+@click.option(
+    "--min-valid",
+    type=float,
+    default=0.3,
+    show_default=True,
+    help="Reject boxes with less valid depth than this fraction (median, roi_median, weighted_centroid).",
+)
+@click.option(
+    "--handeye",
+    "handeye_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Hand-eye result: base-frame coordinates.",
+)
+@click.option(
+    "--robot-poses",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="T_base_ee per frame (eye-in-hand), ids = frame stems.",
+)
+@click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path))
+@click.pass_obj
+def localize(
+    obj,
+    camera_path,
+    depth_spec,
+    boxes_spec,
+    depth_scale,
+    method,
+    radius_mm,
+    min_valid,
+    handeye_path,
+    robot_poses,
+    out,
+) -> None:
+    """Locate every detected box in 3D: camera frame, and the robot base frame when a
+    hand-eye result is given. Boxes without enough depth, or outside the image, become
+    rejected rows with their reason."""
+    import csv
+
+    from calibkit.camera import load_camera
+    from calibkit.detectors import read_boxes_csv, read_yolo_labels
+    from calibkit.io import atomic_write, read_poses_csv, read_yaml
+    from calibkit.localize import estimate
+
+    cam = load_camera(camera_path)
+    depths = _depth_files(depth_spec)
+    if boxes_spec.is_dir():
+        boxes = {p.stem: read_yolo_labels(p, cam.size) for p in sorted(boxes_spec.glob("*.txt"))}
+    else:
+        boxes = read_boxes_csv(boxes_spec)
+    unknown = sorted(set(boxes) - set(depths))
+    if unknown:
+        raise InputError(
+            f"{boxes_spec}: boxes for frame(s) without a depth image: {', '.join(unknown[:5])}"
+        )
+    T_base_cam = None
+    T_ee_cam = None
+    robot = None
+    if handeye_path is not None:
+        doc = read_yaml(handeye_path)
+        if not isinstance(doc, dict) or doc.get("kind") != "handeye":
+            raise InputError(f"{handeye_path}: not a calibkit hand-eye result (kind: handeye)")
+        if doc["setup"] == "eye-to-hand":
+            T_base_cam = np.array(doc["T_base_cam"]["matrix"], float)
+        else:
+            T_ee_cam = np.array(doc["T_ee_cam"]["matrix"], float)
+            if robot_poses is None:
+                raise InputError(
+                    "an eye-in-hand result needs --robot-poses (T_base_ee at every frame)"
+                )
+            rt = read_poses_csv(robot_poses, name="T_base_ee")
+            robot = rt.by_id()
+    rows = []
+    n_ok = 0
+    for frame in sorted(boxes):
+        depth = _read_depth(depths[frame], depth_scale)
+        if depth.shape != (cam.height, cam.width):
+            raise InputError(
+                f"{depths[frame]}: depth image is {depth.shape[1]}x{depth.shape[0]}, camera {camera_path} is {cam.width}x{cam.height}"
+            )
+        T = T_base_cam
+        if T_ee_cam is not None:
+            assert robot is not None
+            if frame not in robot:
+                raise InputError(f"{robot_poses}: no robot pose for frame {frame}")
+            T = robot[frame] @ T_ee_cam
+        for k, b in enumerate(boxes[frame]):
+            try:
+                e = estimate(
+                    method,
+                    cam,
+                    depth,
+                    b.as_array(),
+                    radius_m=radius_mm / 1000,
+                    min_valid_ratio=min_valid,
+                )
+                p, status, reason, ratio, truth = (
+                    e.p_cam,
+                    e.status,
+                    e.reason,
+                    e.valid_ratio,
+                    e.truth,
+                )
+            except InputError as exc:  # a box outside the image: a rejected row, not a crash
+                p, status, reason, ratio, truth = np.full(3, np.nan), "rejected", str(exc), 0.0, ""
+            n_ok += status == "ok"
+            row = [frame, k, b.cls, *(f"{v:.6f}" if np.isfinite(v) else "" for v in p)]
+            if T is not None:
+                pb = T[:3, :3] @ p + T[:3, 3]
+                row += [f"{v:.6f}" if np.isfinite(v) else "" for v in pb]
+            rows.append([*row, f"{ratio:.3f}", truth, status, reason])
+    header = ["frame", "box", "class", "x_cam_m", "y_cam_m", "z_cam_m"]
+    if T_base_cam is not None or T_ee_cam is not None:
+        header += ["x_base_m", "y_base_m", "z_base_m"]
+    header += ["valid_ratio", "estimates", "status", "reason"]
+    with atomic_write(out, newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+    click.echo(
+        f"{len(rows)} boxes in {len(boxes)} frames: {n_ok} located, {len(rows) - n_ok} rejected; wrote {out}"
+    )
+
+
+@click.command(
+    "scene",
+    epilog="""\b
+Examples:
+  calibkit synth scene --out data/scene
+  calibkit synth scene --out data/severe --frames 30 --occlusion severe --seed 2
+""",
+)
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path))
+@click.option("--frames", type=click.IntRange(1, 10000), default=12, show_default=True)
+@click.option(
+    "--occlusion",
+    type=click.Choice(["mixed", "none", "slight", "moderate", "severe"]),
+    default="mixed",
+    show_default=True,
+)
+@click.option(
+    "--objects", type=click.IntRange(1, 20), default=4, show_default=True, help="Objects per frame."
+)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.pass_obj
+def synth_scene(obj, out_dir, frames, occlusion, objects, seed) -> None:
+    """RGB-D frames of spherical objects behind occluders, with centre and surface truth."""
+    from calibkit.camera import CameraModel
+    from calibkit.io import atomic_dir
+    from calibkit.synthetic import make_scene_dataset
+
+    cam = CameraModel(
+        K=np.array([[615.0, 0.0, 319.5], [0.0, 615.0, 239.5], [0.0, 0.0, 1.0]]),
+        dist=np.zeros(5),
+        model="plumb_bob",
+        width=640,
+        height=480,
+        name="synth_rgbd",
+    )
+    with atomic_dir(out_dir) as tmp:
+        info = make_scene_dataset(
+            tmp,
+            cam,
+            np.random.default_rng(seed),
+            n_frames=frames,
+            occlusion=occlusion,
+            n_objects=objects,
+        )
+    click.echo(
+        f"wrote {info['frames']} frames with {info['objects']} objects to {out_dir} (truth in truth.csv)"
+    )
