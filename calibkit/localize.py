@@ -60,18 +60,27 @@ def depth_from_uint16(raw: np.ndarray, scale_m_per_unit: float) -> np.ndarray:
     return d
 
 
+def _box_window(depth: np.ndarray, box: npt.ArrayLike) -> tuple[int, int, int, int]:
+    """The box as integer pixel bounds clipped to the image (x1, y1 exclusive)."""
+    h, w = depth.shape
+    x0, y0, x1, y1 = (float(v) for v in np.asarray(box, dtype=float).reshape(4))
+    if not (np.isfinite([x0, y0, x1, y1]).all() and x1 > x0 and y1 > y0):
+        raise InputError(f"box {[x0, y0, x1, y1]} is empty or not finite")
+    if x1 <= 0 or y1 <= 0 or x0 >= w or y0 >= h:
+        raise InputError(f"box {[x0, y0, x1, y1]} lies outside the {w}x{h} image")
+    return (
+        max(0, int(np.floor(x0))),
+        max(0, int(np.floor(y0))),
+        min(w, int(np.ceil(x1))),
+        min(h, int(np.ceil(y1))),
+    )
+
+
 def _box_pixels(
     depth: np.ndarray, box: npt.ArrayLike
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int, int, int]]:
     """Integer box clipped to the image, pixel grids (u, v) and depths inside it."""
-    h, w = depth.shape
-    x0, y0, x1, y1 = (float(v) for v in np.asarray(box, dtype=float).reshape(4))
-    if not (np.isfinite([x0, y0, x1, y1]).all() and x1 > x0 and y1 > y0):
-        raise InputError(f"box {list(box)} is empty or not finite")  # type: ignore[arg-type]
-    if x1 <= 0 or y1 <= 0 or x0 >= w or y0 >= h:
-        raise InputError(f"box {[x0, y0, x1, y1]} lies outside the {w}x{h} image")
-    X0, Y0 = max(0, int(np.floor(x0))), max(0, int(np.floor(y0)))
-    X1, Y1 = min(w, int(np.ceil(x1))), min(h, int(np.ceil(y1)))
+    X0, Y0, X1, Y1 = _box_window(depth, box)
     vv, uu = np.mgrid[Y0:Y1, X0:X1]
     return uu.astype(float), vv.astype(float), depth[Y0:Y1, X0:X1], (X0, Y0, X1, Y1)
 
@@ -150,10 +159,13 @@ def est_weighted_centroid(
     **_: Any,
 ) -> Estimate:
     b = np.asarray(box, float)
-    _, _, d, (X0, Y0, X1, Y1) = _box_pixels(depth, b)
-    ok = np.isfinite(d) & (d > 0)
-    ratio = float(ok.mean())
-    if ratio < min_valid_ratio:
+    X0, Y0, X1, Y1 = _box_window(depth, b)
+    d = depth[Y0:Y1, X0:X1]
+    g = camera.normalized_grid[Y0:Y1, X0:X1]
+    ok = (d > 0) & np.isfinite(g[..., 0])  # NaN depth compares False
+    n_ok = int(np.count_nonzero(ok))
+    ratio = n_ok / d.size
+    if ratio < min_valid_ratio or n_ok == 0:
         return _reject(
             f"only {100 * ratio:.0f} % of the box has depth (< {100 * min_valid_ratio:.0f} %)",
             ratio,
@@ -161,21 +173,19 @@ def est_weighted_centroid(
         )
     uc, vc = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
     sigma = (b[2] - b[0]) / 4.0
-    z = d[ok].astype(float)
-    dbar = float(np.median(z))
-    # The spatial weight is separable in u and v.
+    dz = np.where(ok, d, 0.0)
+    dbar = float(np.median(d[ok]))
+    # Weights on the whole window (zero where there is no depth); the spatial part is separable.
     wu = np.exp(-((np.arange(X0, X1) - uc) ** 2) / (2 * sigma**2))
     wv = np.exp(-((np.arange(Y0, Y1) - vc) ** 2) / (2 * sigma**2))
-    w = (wv[:, None] * wu[None, :])[ok] * np.exp(-np.abs(z - dbar) / kappa_m)
-    xy = camera.normalized_grid[Y0:Y1, X0:X1][ok]
-    good = np.isfinite(xy).all(axis=1)
-    w, xy, z = w[good], xy[good], z[good]
-    P = np.column_stack([xy * z[:, None], z])
-    sw = w.sum()
-    p = (w @ P) / sw
-    return Estimate(
-        p, "ok", ratio, "surface", spread_m=float(np.sqrt((w @ np.sum((P - p) ** 2, axis=1)) / sw))
-    )
+    w = np.where(ok, np.outer(wv, wu) * np.exp(-np.abs(dz - dbar) / kappa_m), 0.0)
+    wz = w * dz
+    gx = np.where(ok, g[..., 0], 0.0)
+    gy = np.where(ok, g[..., 1], 0.0)
+    sw = float(w.sum())
+    p = np.array([float((wz * gx).sum()), float((wz * gy).sum()), float(wz.sum())]) / sw
+    second = float((wz * dz * (gx * gx + gy * gy + 1.0)).sum()) / sw  # E|P|²
+    return Estimate(p, "ok", ratio, "surface", spread_m=float(np.sqrt(max(second - float(p @ p), 0.0))))
 
 
 def est_sphere(
@@ -189,7 +199,7 @@ def est_sphere(
     min_valid_ratio: float = 0.05,
     min_points: int = 30,
     background_gap_m: float = 0.25,
-    max_fit_points: int = 800,
+    max_fit_points: int = 200,
     **_: Any,
 ) -> Estimate:
     """Centre of a roughly spherical object (fruit) of prior radius ``radius_m``.
@@ -315,29 +325,35 @@ def _fit_sphere(
     ray = med / np.linalg.norm(med)
     c = med + radius_m * ray
     r = radius_m
-    noise = max(float(np.median(np.abs(np.linalg.norm(P - c, axis=1) - r))) * 1.4826, 1e-4)
-    for _ in range(15):
-        diff = P - c
-        dist = np.linalg.norm(diff, axis=1)
-        e = dist - r
+    diff = P - c
+    dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    e = dist - r
+    noise = max(1.4826 * float(np.median(np.abs(e))), 1e-4)
+    J = np.empty((len(P), 4))
+    J[:, 3] = -1.0
+    for _ in range(10):
         k = 2.0 * noise
-        w = np.where(np.abs(e) <= k, 1.0, k / np.maximum(np.abs(e), 1e-12))
-        J = np.concatenate(
-            [-diff / np.maximum(dist, 1e-12)[:, None], -np.ones((len(P), 1))], axis=1
-        )
+        ae = np.abs(e)
+        w = np.where(ae <= k, 1.0, k / np.maximum(ae, 1e-12))
+        J[:, :3] = -diff / np.maximum(dist, 1e-12)[:, None]
         Jw = J * w[:, None]
-        A = Jw.T @ J / noise**2
-        g = Jw.T @ e / noise**2
-        A[3, 3] += 1 / s_r**2
-        g[3] += (r - radius_m) / s_r**2
+        A = Jw.T @ J
+        g = Jw.T @ e
+        A[3, 3] += (noise / s_r) ** 2
+        g[3] += (r - radius_m) * (noise / s_r) ** 2
         try:
             step = -np.linalg.solve(A, g)
         except np.linalg.LinAlgError:
             return None
         c, r = c + step[:3], r + step[3]
-        noise = max(float(np.median(np.abs(np.linalg.norm(P - c, axis=1) - r))) * 1.4826, 1e-4)
-        if np.linalg.norm(step) < 1e-6:
+        diff = P - c
+        dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        e = dist - r
+        # Huber-weighted RMS as the running scale (a median per iteration costs more than the step).
+        noise = max(float(np.sqrt(np.sum(w * e * e) / np.sum(w))), 1e-4)
+        if step @ step < 1e-12:
             break
+    noise = max(1.4826 * float(np.median(np.abs(e))), 1e-4)
     if not (np.isfinite(c).all() and 0 < r < 4 * radius_m):
         return None
     if np.dot(c, ray) < np.dot(med, ray):  # the centre lies behind the visible surface

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["record_handeye"]
+__all__ = ["record_handeye", "record_points"]
 
 
 def _tf(rr: Any, T: np.ndarray) -> Any:
@@ -68,5 +68,40 @@ def record_handeye(path: str | os.PathLike[str], result: Any, stations: Sequence
                 rec.log(
                     f"base/cam/target_seen_{sid}", _tf(rr, s.T_cam_target), rr.TransformAxes3D(0.03)
                 )
+        rec.flush()
+        del rec
+
+
+def record_points(
+    path: str | os.PathLike[str],
+    frames: Sequence[tuple[str, np.ndarray, np.ndarray | None]],
+    *,
+    frame_name: str,
+) -> None:
+    """Record located objects per frame: ``(frame id, points (n, 3) m, T_parent_cam or None)``.
+
+    Points go to ``<frame_name>/objects`` on a ``frame`` timeline, with the camera pose when
+    it is known (base frame) so that the viewer shows where each frame was taken.
+    """
+    import rerun as rr
+
+    from calibkit.io import atomic_path
+
+    p = Path(path)
+    with atomic_path(p) as tmp:
+        rec = rr.RecordingStream("calibkit_localize")
+        rec.save(str(tmp))
+        rec.log(frame_name, rr.Transform3D(), rr.TransformAxes3D(0.1), static=True)
+        for k, (fid, pts, T) in enumerate(frames):
+            rec.set_time("frame", sequence=k)
+            good = np.isfinite(pts).all(axis=1)
+            rec.log(
+                f"{frame_name}/objects",
+                rr.Points3D(
+                    pts[good], radii=0.01, labels=[f"{fid}#{i}" for i in np.nonzero(good)[0]]
+                ),
+            )
+            if T is not None:
+                rec.log(f"{frame_name}/cam", _tf(rr, T), rr.TransformAxes3D(0.05))
         rec.flush()
         del rec

@@ -248,3 +248,25 @@ def test_cli_localize_bad_inputs(tmp_path):
         str(tmp_path / "p2.csv"),
     )
     assert code == 2 and "unknown depth unit" in err
+
+
+def test_cli_localize_rerun(tmp_path):
+    from conftest import run_cli
+
+    run_cli("--quiet", "synth", "scene", "--out", str(tmp_path / "s"), "--frames", "2")
+    args = [
+        "localize",
+        "--camera",
+        str(tmp_path / "s" / "camera.yaml"),
+        "--depth",
+        str(tmp_path / "s" / "depth"),
+        "--boxes",
+        str(tmp_path / "s" / "labels"),
+        "-o",
+        str(tmp_path / "p.csv"),
+    ]
+    code, _, err = run_cli(*args, "--rerun", str(tmp_path / "p.rrd"))
+    assert code == 0, err
+    assert (tmp_path / "p.rrd").stat().st_size > 500
+    code, _, err = run_cli(*args[:-1], str(tmp_path / "q.csv"), "--rerun", str(tmp_path / "p.txt"))
+    assert code == 2 and "end in .rrd" in err and not (tmp_path / "q.csv").exists()

@@ -117,6 +117,12 @@ Examples:
     help="T_base_ee per frame (eye-in-hand), ids = frame stems.",
 )
 @click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--rerun",
+    "rerun_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write a Rerun recording (.rrd) of the points (and camera poses).",
+)
 @click.pass_obj
 def localize(
     obj,
@@ -130,6 +136,7 @@ def localize(
     handeye_path,
     robot_poses,
     out,
+    rerun_path,
 ) -> None:
     """Locate every detected box in 3D: camera frame, and the robot base frame when a
     hand-eye result is given. Boxes without enough depth, or outside the image, become
@@ -169,7 +176,10 @@ def localize(
                 )
             rt = read_poses_csv(robot_poses, name="T_base_ee")
             robot = rt.by_id()
+    if rerun_path is not None and rerun_path.suffix != ".rrd":
+        raise InputError(f"{rerun_path}: Rerun recordings end in .rrd")
     rows = []
+    rec_frames = []
     n_ok = 0
     for frame in sorted(boxes):
         depth = _read_depth(depths[frame], depth_scale)
@@ -183,6 +193,7 @@ def localize(
             if frame not in robot:
                 raise InputError(f"{robot_poses}: no robot pose for frame {frame}")
             T = robot[frame] @ T_ee_cam
+        pts_frame = []
         for k, b in enumerate(boxes[frame]):
             try:
                 e = estimate(
@@ -203,11 +214,13 @@ def localize(
             except InputError as exc:  # a box outside the image: a rejected row, not a crash
                 p, status, reason, ratio, truth = np.full(3, np.nan), "rejected", str(exc), 0.0, ""
             n_ok += status == "ok"
+            pts_frame.append(p if T is None else T[:3, :3] @ p + T[:3, 3])
             row = [frame, k, b.cls, *(f"{v:.6f}" if np.isfinite(v) else "" for v in p)]
             if T is not None:
                 pb = T[:3, :3] @ p + T[:3, 3]
                 row += [f"{v:.6f}" if np.isfinite(v) else "" for v in pb]
             rows.append([*row, f"{ratio:.3f}", truth, status, reason])
+        rec_frames.append((frame, np.array(pts_frame).reshape(-1, 3), T))
     header = ["frame", "box", "class", "x_cam_m", "y_cam_m", "z_cam_m"]
     if T_base_cam is not None or T_ee_cam is not None:
         header += ["x_base_m", "y_base_m", "z_base_m"]
@@ -216,6 +229,10 @@ def localize(
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows(rows)
+    if rerun_path is not None:
+        from calibkit.rerun_bridge import record_points
+
+        record_points(rerun_path, rec_frames, frame_name="base" if T is not None else "cam")
     click.echo(
         f"{len(rows)} boxes in {len(boxes)} frames: {n_ok} located, {len(rows) - n_ok} rejected; wrote {out}"
     )
