@@ -185,7 +185,9 @@ def est_weighted_centroid(
     sw = float(w.sum())
     p = np.array([float((wz * gx).sum()), float((wz * gy).sum()), float(wz.sum())]) / sw
     second = float((wz * dz * (gx * gx + gy * gy + 1.0)).sum()) / sw  # E|P|²
-    return Estimate(p, "ok", ratio, "surface", spread_m=float(np.sqrt(max(second - float(p @ p), 0.0))))
+    return Estimate(
+        p, "ok", ratio, "surface", spread_m=float(np.sqrt(max(second - float(p @ p), 0.0)))
+    )
 
 
 def est_sphere(
