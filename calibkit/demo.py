@@ -128,3 +128,32 @@ def stage_handeye(*, out_dir: Path, seed: int) -> str:
         f"T_ee_cam error {float(mm):.2f} mm / {float(deg):.3f} deg (1σ {np.linalg.norm(res.std_translation_mm or [0]):.2f} mm); "
         f"excluded {', '.join(e['id'] for e in res.excluded) or 'none'} (corrupted: st04, st11); leave-one-out {loo:.2f} mm"
     )
+
+
+def stage_localize(*, out_dir: Path, seed: int) -> str:
+    """RGB-D frames of occluded spheres: locate each box with the weighted centroid and with
+    calibkit's sphere-fit estimator; RMSE against the true centres."""
+    from calibkit.camera import CameraModel
+    from calibkit.localize import estimate
+    from calibkit.synthetic import render_scene_frame
+
+    cam = CameraModel(
+        K=np.array([[615.0, 0.0, 319.5], [0.0, 615.0, 239.5], [0.0, 0.0, 1.0]]),
+        dist=np.zeros(5),
+        model="plumb_bob",
+        width=640,
+        height=480,
+    )
+    rng = np.random.default_rng(seed)
+    err: dict[str, list[float]] = {"weighted_centroid": [], "sphere": []}
+    for level in ("slight", "moderate", "severe") * 3:
+        fr = render_scene_frame(cam, rng, occlusion=level)
+        for b, c in zip(fr["boxes"], fr["centres_cam"], strict=True):
+            if not np.all(np.isfinite(b)):
+                continue
+            for m in err:
+                e = estimate(m, cam, fr["depth_m"], b, radius_m=0.0375)
+                if e.status == "ok":
+                    err[m].append(float(np.linalg.norm(e.p_cam - c)))
+    rmse = {m: 1000 * float(np.sqrt(np.mean(np.square(v)))) for m, v in err.items()}
+    return f"occluded fruit, RMSE vs centres: weighted_centroid {rmse['weighted_centroid']:.1f} mm, sphere {rmse['sphere']:.1f} mm ({len(err['sphere'])} objects)"

@@ -14,7 +14,7 @@ STAGES: list[tuple[str, str | None]] = [
     ("intrinsics (Zhang calibration from rendered boards)", "calibkit.demo:stage_intrinsics"),
     ("kinematics (forward kinematics from a DH table)", "calibkit.demo:stage_kinematics"),
     ("hand-eye calibration (eye-in-hand, two corrupted stations)", "calibkit.demo:stage_handeye"),
-    ("localisation of occluded objects", None),
+    ("localisation of occluded objects", "calibkit.demo:stage_localize"),
     ("error report", None),
 ]
 
