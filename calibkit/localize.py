@@ -201,7 +201,7 @@ def est_sphere(
     min_valid_ratio: float = 0.05,
     min_points: int = 30,
     background_gap_m: float = 0.25,
-    max_fit_points: int = 200,
+    max_fit_points: int = 120,
     **_: Any,
 ) -> Estimate:
     """Centre of a roughly spherical object (fruit) of prior radius ``radius_m``.
@@ -251,11 +251,15 @@ def est_sphere(
     best: tuple[float, np.ndarray, float, float, int] | None = None
     # Surfaces near to far; a box around an object shows the background behind it at its
     # corners, so the farthest surface is a candidate only when it is the only one.
-    big = [lab for lab in range(n_regions) if np.sum(labels == lab) >= min_points]
+    counts = np.bincount(labels + 1, minlength=n_regions + 1)[1:]  # labels -1 (boundaries) dropped
+    big = [int(lab) for lab in np.nonzero(counts >= min_points)[0]]
     # Background: regions more than `background_gap_m` behind the nearest region that holds
     # at least a tenth of the box's depth pixels.
-    sizes = {lab: int(np.sum(labels == lab)) for lab in big}
-    meds = {lab: float(np.median(z[labels == lab])) for lab in big}
+    sizes = {lab: int(counts[lab]) for lab in big}
+    zsum = np.bincount(labels + 1, weights=z, minlength=n_regions + 1)[1:]
+    meds = {
+        lab: float(zsum[lab] / counts[lab]) for lab in big
+    }  # region mean depth (regions are smooth)
     substantial = [lab for lab in big if sizes[lab] >= 0.1 * ok.sum()]
     if substantial:
         z_near = min(meds[lab] for lab in substantial)

@@ -270,3 +270,50 @@ def test_cli_localize_rerun(tmp_path):
     assert (tmp_path / "p.rrd").stat().st_size > 500
     code, _, err = run_cli(*args[:-1], str(tmp_path / "q.csv"), "--rerun", str(tmp_path / "p.txt"))
     assert code == 2 and "end in .rrd" in err and not (tmp_path / "q.csv").exists()
+
+
+def test_cli_colour_detector_path(tmp_path):
+    from conftest import run_cli
+
+    from calibkit.io import read_csv_table
+
+    run_cli(
+        "--quiet",
+        "synth",
+        "scene",
+        "--out",
+        str(tmp_path / "s"),
+        "--frames",
+        "3",
+        "--occlusion",
+        "none",
+    )
+    code, _out, err = run_cli(
+        "localize",
+        "--camera",
+        str(tmp_path / "s" / "camera.yaml"),
+        "--depth",
+        str(tmp_path / "s" / "depth"),
+        "--rgb",
+        str(tmp_path / "s" / "rgb"),
+        "-o",
+        str(tmp_path / "p.csv"),
+    )
+    assert code == 0, err
+    pts = read_csv_table(tmp_path / "p.csv")
+    truth = read_csv_table(tmp_path / "s" / "truth.csv")
+    P = pts.floats(["x_cam_m", "y_cam_m", "z_cam_m"])
+    C = truth.floats(["x_cam_m", "y_cam_m", "z_cam_m"])
+    # Every true object is found by the colour detector and located within a few mm.
+    nearest = np.min(np.linalg.norm(C[:, None] - P[None], axis=-1), axis=1)
+    assert len(P) == len(C) and np.all(nearest < 0.01)
+    code, _, err = run_cli(
+        "localize",
+        "--camera",
+        str(tmp_path / "s" / "camera.yaml"),
+        "--depth",
+        str(tmp_path / "s" / "depth"),
+        "-o",
+        str(tmp_path / "q.csv"),
+    )
+    assert code == 2 and "exactly one of --boxes" in err

@@ -57,6 +57,7 @@ def _read_depth(path: Path, scale: float) -> np.ndarray:
     epilog="""\b
 Examples:
   calibkit localize --camera cam.yaml --depth scene/depth --boxes scene/labels -o points.csv
+  calibkit localize --camera cam.yaml --depth scene/depth --rgb scene/rgb -o points.csv  # colour detector
   calibkit localize --camera cam.yaml --depth scene/depth --boxes scene/boxes.csv --method weighted_centroid -o p.csv
   calibkit localize ... --handeye handeye.yaml --robot-poses robot.csv -o points.csv   # eye-in-hand: base frame
 """
@@ -74,9 +75,14 @@ Examples:
 @click.option(
     "--boxes",
     "boxes_spec",
-    required=True,
     type=click.Path(path_type=Path),
     help="Folder of YOLO label files (stem = frame) or a CSV frame,class,x0,y0,x1,y1.",
+)
+@click.option(
+    "--rgb",
+    "rgb_spec",
+    type=click.Path(path_type=Path),
+    help="Instead of --boxes: colour images (stem = frame) run through the built-in colour detector (red objects).",
 )
 @click.option(
     "--depth-scale",
@@ -137,6 +143,7 @@ def localize(
     robot_poses,
     out,
     rerun_path,
+    rgb_spec,
 ) -> None:
     """Locate every detected box in 3D: camera frame, and the robot base frame when a
     hand-eye result is given. Boxes without enough depth, or outside the image, become
@@ -150,7 +157,24 @@ def localize(
 
     cam = load_camera(camera_path)
     depths = _depth_files(depth_spec)
-    if boxes_spec.is_dir():
+    if (boxes_spec is None) == (rgb_spec is None):
+        raise InputError(
+            "give exactly one of --boxes (detections from a file) or --rgb (run the colour detector)"
+        )
+    if rgb_spec is not None:
+        import cv2
+
+        from calibkit.detect import list_images
+        from calibkit.detectors import ColorDetector
+
+        det = ColorDetector()
+        boxes = {}
+        for f in list_images(rgb_spec):
+            img = cv2.imread(str(f), cv2.IMREAD_COLOR)
+            if img is None:
+                raise InputError(f"{f}: cannot read colour image")
+            boxes[f.stem] = det(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
+    elif boxes_spec.is_dir():
         boxes = {p.stem: read_yolo_labels(p, cam.size) for p in sorted(boxes_spec.glob("*.txt"))}
     else:
         boxes = read_boxes_csv(boxes_spec)
