@@ -227,8 +227,8 @@ def est_sphere(
         )
     from scipy import ndimage
 
-    # Surfaces = 4-connected regions without depth jumps: a neighbour differing by more than
-    # `gap` (default max(1 cm, 5 robust σ of neighbour differences)) is a boundary.
+    # Surfaces = 4-connected regions without depth jumps: neighbours differing by more than
+    # `gap` (default max(6 mm, 4√2 σ of the depth noise)) are boundaries.
     dz_u = np.abs(np.diff(d, axis=1))
     dz_v = np.abs(np.diff(d, axis=0))
     # Depth noise from second differences (they cancel the surface slope): var = 6 σ².
@@ -249,8 +249,6 @@ def est_sphere(
     s_r = radius_sigma_m if radius_sigma_m is not None else 0.25 * radius_m
     W, H = b[2] - b[0], b[3] - b[1]
     best: tuple[float, np.ndarray, float, float, int] | None = None
-    # Surfaces near to far; a box around an object shows the background behind it at its
-    # corners, so the farthest surface is a candidate only when it is the only one.
     counts = np.bincount(labels + 1, minlength=n_regions + 1)[1:]  # labels -1 (boundaries) dropped
     big = [int(lab) for lab in np.nonzero(counts >= min_points)[0]]
     # Background: regions more than `background_gap_m` behind the nearest region that holds
