@@ -17,17 +17,10 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from calibkit.camera import CameraModel
 from calibkit.localize import ESTIMATORS, estimate
-from calibkit.synthetic import render_scene_frame
+from calibkit.synthetic import SCENE_CAMERA, render_scene_frame
 
-CAM = CameraModel(
-    K=np.array([[615.0, 0, 319.5], [0, 615.0, 239.5], [0, 0, 1]]),
-    dist=np.zeros(5),
-    model="plumb_bob",
-    width=640,
-    height=480,
-)
+CAM = SCENE_CAMERA
 
 
 def python_weighted_centroid(

@@ -133,17 +133,10 @@ def stage_handeye(*, out_dir: Path, seed: int) -> str:
 def stage_localize(*, out_dir: Path, seed: int) -> str:
     """RGB-D frames of occluded spheres: locate each box with the weighted centroid and with
     calibkit's sphere-fit estimator; RMSE against the true centres."""
-    from calibkit.camera import CameraModel
     from calibkit.localize import estimate
+    from calibkit.synthetic import SCENE_CAMERA as cam
     from calibkit.synthetic import render_scene_frame
 
-    cam = CameraModel(
-        K=np.array([[615.0, 0.0, 319.5], [0.0, 615.0, 239.5], [0.0, 0.0, 1.0]]),
-        dist=np.zeros(5),
-        model="plumb_bob",
-        width=640,
-        height=480,
-    )
     rng = np.random.default_rng(seed)
     err: dict[str, list[float]] = {"weighted_centroid": [], "sphere": []}
     for level in ("slight", "moderate", "severe") * 3:

@@ -529,6 +529,16 @@ def synth_handeye_corners(
 # --------------------------------------------------------------------------- RGB-D scenes
 
 
+#: The 640x480 RGB-D camera (RealSense-class, aligned depth) of the synthetic scenes.
+SCENE_CAMERA = CameraModel(
+    K=np.array([[615.0, 0.0, 319.5], [0.0, 615.0, 239.5], [0.0, 0.0, 1.0]]),
+    dist=np.zeros(5),
+    model="plumb_bob",
+    width=640,
+    height=480,
+    name="synth_rgbd",
+)
+
 #: Fraction of an object's disc hidden by its occluder, per level (uniform range).
 OCCLUSION_LEVELS: dict[str, tuple[float, float]] = {
     "none": (0.0, 0.0),

@@ -5,19 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from calibkit.camera import CameraModel
 from calibkit.errors import InputError
 from calibkit.geometry import make_transform, matrix_from_rotvec, transform_points
 from calibkit.localize import ESTIMATORS, depth_from_uint16, estimate, to_base
-from calibkit.synthetic import render_scene_frame
+from calibkit.synthetic import SCENE_CAMERA, render_scene_frame
 
-CAM = CameraModel(
-    K=np.array([[615.0, 0, 319.5], [0, 615.0, 239.5], [0, 0, 1]]),
-    dist=np.zeros(5),
-    model="plumb_bob",
-    width=640,
-    height=480,
-)
+CAM = SCENE_CAMERA
 
 
 @pytest.fixture(scope="module")

@@ -285,18 +285,10 @@ Examples:
 @click.pass_obj
 def synth_scene(obj, out_dir, frames, occlusion, objects, seed) -> None:
     """RGB-D frames of spherical objects behind occluders, with centre and surface truth."""
-    from calibkit.camera import CameraModel
     from calibkit.io import atomic_dir
+    from calibkit.synthetic import SCENE_CAMERA as cam
     from calibkit.synthetic import make_scene_dataset
 
-    cam = CameraModel(
-        K=np.array([[615.0, 0.0, 319.5], [0.0, 615.0, 239.5], [0.0, 0.0, 1.0]]),
-        dist=np.zeros(5),
-        model="plumb_bob",
-        width=640,
-        height=480,
-        name="synth_rgbd",
-    )
     with atomic_dir(out_dir) as tmp:
         info = make_scene_dataset(
             tmp,
