@@ -94,13 +94,15 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 @contextlib.contextmanager
 def atomic_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary folder beside ``path``; it replaces ``path`` only if the block
-    succeeds (an existing folder of that name is replaced whole)."""
+    succeeds (an existing folder of that name is replaced whole). Missing parent folders
+    are created."""
     import shutil
 
     target = Path(path)
     parent = target.parent if str(target.parent) else Path(".")
-    if not parent.exists():
-        raise InputError(f"{target}: parent folder {parent} does not exist")
+    if parent.exists() and not parent.is_dir():
+        raise InputError(f"{target}: {parent} is not a folder")
+    parent.mkdir(parents=True, exist_ok=True)  # an output folder may be new, with its parents
     if target.exists() and not target.is_dir():
         raise InputError(f"{target}: exists and is not a folder")
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))

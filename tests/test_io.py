@@ -148,3 +148,17 @@ def test_yaml_round_trip_and_opencv_tags():
     assert parse_yaml_text(cv)["K"] == {"rows": 2, "cols": 2, "data": [1.0, 2.0, 3.0, 4.0]}
     with pytest.raises(InputError, match="rows=2, cols=2 has 3 values"):
         parse_yaml_text(cv.replace("4.]", "]").replace("3., ", "3."), source="k.yml")
+
+
+def test_atomic_dir_creates_parents_and_replaces(tmp_path):
+    from calibkit.io import atomic_dir
+
+    target = tmp_path / "new" / "deeper" / "out"
+    with atomic_dir(target) as tmp:
+        (tmp / "a.txt").write_text("1")
+    assert (target / "a.txt").read_text() == "1"
+    with pytest.raises(RuntimeError), atomic_dir(target) as tmp:
+        (tmp / "b.txt").write_text("2")
+        raise RuntimeError("boom")
+    assert sorted(p.name for p in target.iterdir()) == ["a.txt"]  # the old folder is untouched
+    assert sorted(p.name for p in target.parent.iterdir()) == ["out"]  # no temp folder left
