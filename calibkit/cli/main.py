@@ -29,6 +29,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "Convert camera and pose files between formats.",
     ),
     "demo": ("calibkit.cli.demo", "demo", "Run the end-to-end demo on embedded synthetic data."),
+    "export": (
+        "calibkit.cli.export",
+        "export",
+        "Export a hand-eye result for ROS 2, URDF or MoveIt.",
+    ),
     "fk": ("calibkit.cli.kinematics", "fk", "Forward kinematics: joint values -> T_base_ee."),
     "handeye": (
         "calibkit.cli.handeye",
