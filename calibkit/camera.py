@@ -70,7 +70,7 @@ _MODEL_ALIASES = {
 #: calibkit name → ROS ``distortion_model`` string.
 _ROS_NAMES = {"plumb_bob": "plumb_bob", "rational": "rational_polynomial", "fisheye": "equidistant"}
 
-CAMERA_FORMATS = ("ros", "opencv", "json", "realsense")
+CAMERA_FORMATS = ("ros", "opencv", "json", "realsense", "kalibr", "mrcal")
 
 _NEWTON_ITERS = 50
 _NEWTON_TOL = 1e-15
@@ -645,6 +645,8 @@ def _format_from_path(path: Path, fmt: str | None) -> str:
             )
         return fmt
     ext = path.suffix.lower()
+    if ext == ".cameramodel":
+        return "mrcal"
     if ext == ".json":
         return "json"
     if ext == ".xml":
@@ -691,7 +693,7 @@ def _read_opencv_filestorage(path: Path) -> dict[str, Any]:
 
 
 def load_camera_document(
-    path: str | os.PathLike[str], *, fmt: str | None = None
+    path: str | os.PathLike[str], *, fmt: str | None = None, camera_name: str | None = None
 ) -> tuple[CameraModel, dict[str, Any]]:
     """Read a camera file and return the model and the whole document (extra keys such
     as ``rms_px`` or ``std`` included).
@@ -708,6 +710,10 @@ def load_camera_document(
         raise InputError(f"{p}: is a folder, expected a camera file")
     kind = _format_from_path(p, fmt)
     doc: Any
+    if kind == "mrcal":
+        from calibkit.formats import camera_from_mrcal_text
+
+        return camera_from_mrcal_text(p.read_text(encoding="utf-8"), source=str(p)), {}
     if kind == "opencv" and p.suffix.lower() == ".xml":
         doc = _read_opencv_filestorage(p)
     elif kind == "json" or kind == "realsense":
@@ -725,6 +731,18 @@ def load_camera_document(
         doc = read_yaml(p)
     if isinstance(doc, Mapping) and "kind" in doc and doc["kind"] != "camera":
         raise InputError(f"{p}: is a calibkit '{doc['kind']}' file, not a camera file")
+    if kind == "kalibr" or (
+        isinstance(doc, Mapping)
+        and any(
+            isinstance(v, Mapping) and "intrinsics" in v and "distortion_model" in v
+            for v in doc.values()
+        )
+    ):
+        from calibkit.formats import camera_from_kalibr
+
+        return camera_from_kalibr(
+            dict(doc) if isinstance(doc, Mapping) else {}, source=str(p), camera=camera_name
+        ), dict(doc)
     if (
         isinstance(doc, Mapping)
         and "camera" in doc
@@ -781,6 +799,20 @@ def save_camera(
         with atomic_write(p) as fh:
             json.dump(camera.to_realsense(), fh, indent=2)
             fh.write("\n")
+    elif kind == "kalibr":
+        from calibkit.formats import camera_to_kalibr
+
+        text = dump_yaml(
+            camera_to_kalibr(camera, name=camera.name if camera.name.startswith("cam") else "cam0")
+        )
+        with atomic_write(p) as fh:
+            fh.write(text)
+    elif kind == "mrcal":
+        from calibkit.formats import camera_to_mrcal_text
+
+        text = camera_to_mrcal_text(camera)
+        with atomic_write(p) as fh:
+            fh.write(text)
     else:
         import cv2
 

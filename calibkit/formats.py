@@ -8,12 +8,22 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from calibkit.errors import InputError
 
-__all__ = ["EXPORT_FORMATS", "export_transform", "parse_export", "read_visp_pose_vector"]
+__all__ = [
+    "EXPORT_FORMATS",
+    "camera_from_kalibr",
+    "camera_from_mrcal_text",
+    "camera_to_kalibr",
+    "camera_to_mrcal_text",
+    "export_transform",
+    "parse_export",
+    "read_visp_pose_vector",
+]
 
 
 def read_visp_pose_vector(path: str | os.PathLike[str]) -> np.ndarray:
@@ -173,3 +183,152 @@ def parse_export(text: str, fmt: str) -> tuple[np.ndarray, str, str]:
             str(d["child_frame_id"]),
         )
     raise InputError(f"unknown export format {fmt!r}; use one of {', '.join(EXPORT_FORMATS)}")
+
+
+# --------------------------------------------------------------------------- Kalibr camchain
+
+_KALIBR_DIST = {"plumb_bob": "radtan", "fisheye": "equidistant"}
+
+
+def camera_from_kalibr(doc: dict[str, Any], *, source: str, camera: str | None = None) -> Any:
+    """A :class:`~calibkit.camera.CameraModel` from a Kalibr ``camchain.yaml`` mapping.
+
+    ``pinhole`` with ``radtan`` (k1 k2 r1 r2 → plumb_bob with k3 = 0) or ``equidistant``
+    (k1..k4 → fisheye). With several cameras, ``camera`` (e.g. ``cam1``) must say which.
+    """
+    from calibkit.camera import CameraModel
+
+    cams = sorted(k for k, v in doc.items() if isinstance(v, dict) and "intrinsics" in v)
+    if not cams:
+        raise InputError(f"{source}: no camera (camN with intrinsics) in this Kalibr file")
+    if camera is None:
+        if len(cams) > 1:
+            raise InputError(
+                f"{source}: {len(cams)} cameras ({', '.join(cams)}); choose one with --camera-name"
+            )
+        camera = cams[0]
+    if camera not in cams:
+        raise InputError(f"{source}: no camera {camera!r}; cameras: {', '.join(cams)}")
+    c = doc[camera]
+    if c.get("camera_model", "pinhole") != "pinhole":
+        raise InputError(
+            f"{source}: {camera}: camera_model {c.get('camera_model')!r} is not supported (pinhole only)"
+        )
+    fu, fv, pu, pv = (float(v) for v in c["intrinsics"])
+    dm = str(c.get("distortion_model", "radtan"))
+    d = [float(v) for v in c.get("distortion_coeffs", [])]
+    if dm == "radtan":
+        model, dist = "plumb_bob", [*d[:4], 0.0]
+    elif dm in ("equidistant", "equi"):
+        model, dist = "fisheye", d[:4]
+    else:
+        raise InputError(
+            f"{source}: {camera}: distortion_model {dm!r} is not supported (radtan, equidistant)"
+        )
+    w, h = (int(v) for v in c["resolution"])
+    K = np.array([[fu, 0.0, pu], [0.0, fv, pv], [0.0, 0.0, 1.0]])
+    return CameraModel(K=K, dist=np.array(dist), model=model, width=w, height=h, name=camera)
+
+
+def camera_to_kalibr(cam: Any, *, name: str = "cam0") -> dict[str, Any]:
+    """Kalibr camchain mapping for one camera; refuses what Kalibr's models cannot hold."""
+    if cam.model == "rational":
+        raise InputError(
+            "Kalibr has no 8-coefficient rational model: refit with plumb_bob (radtan) to export"
+        )
+    if cam.model == "plumb_bob" and abs(cam.dist[4]) > 0:
+        raise InputError(
+            f"Kalibr radtan has no k3 (this camera has k3 = {cam.dist[4]:.4g}): refit with --fix-k3 to export"
+        )
+    if abs(cam.K[0, 1]) > 0:
+        raise InputError("Kalibr intrinsics cannot hold a skewed camera matrix")
+    d = list(cam.dist[:4])
+    return {
+        name: {
+            "camera_model": "pinhole",
+            "intrinsics": [cam.fx, cam.fy, cam.cx, cam.cy],
+            "distortion_model": _KALIBR_DIST[cam.model],
+            "distortion_coeffs": [float(v) for v in d],
+            "resolution": [cam.width, cam.height],
+        }
+    }
+
+
+# --------------------------------------------------------------------------- mrcal .cameramodel
+
+_MRCAL = {
+    "LENSMODEL_PINHOLE": 0,
+    "LENSMODEL_OPENCV4": 4,
+    "LENSMODEL_OPENCV5": 5,
+    "LENSMODEL_OPENCV8": 8,
+}
+
+
+def _strip_comment(line: str) -> str:
+    """``line`` without a ``#`` comment (a ``#`` inside quotes is kept)."""
+    quote = ""
+    for i, ch in enumerate(line):
+        if quote:
+            if ch == quote:
+                quote = ""
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "#":
+            return line[:i]
+    return line
+
+
+def camera_from_mrcal_text(text: str, *, source: str) -> Any:
+    """Parse mrcal's ``.cameramodel`` text (a Python-literal dict with ``#`` comments) for
+    LENSMODEL_PINHOLE / OPENCV4 / OPENCV5 / OPENCV8. No mrcal dependency."""
+    import ast
+
+    from calibkit.camera import CameraModel
+
+    body = "\n".join(_strip_comment(line) for line in text.splitlines())
+    try:
+        d = ast.literal_eval(body.strip())
+    except (ValueError, SyntaxError) as exc:
+        raise InputError(
+            f"{source}: not an mrcal .cameramodel (cannot parse: {exc.__class__.__name__})"
+        ) from None
+    if not isinstance(d, dict) or "lensmodel" not in d or "intrinsics" not in d:
+        raise InputError(f"{source}: an mrcal .cameramodel needs 'lensmodel' and 'intrinsics'")
+    lm = str(d["lensmodel"])
+    if lm not in _MRCAL:
+        raise InputError(f"{source}: lensmodel {lm} is not supported ({', '.join(_MRCAL)})")
+    v = [float(x) for x in d["intrinsics"]]
+    n = _MRCAL[lm]
+    if len(v) != 4 + n:
+        raise InputError(f"{source}: {lm} has {4 + n} intrinsics, got {len(v)}")
+    K = np.array([[v[0], 0.0, v[2]], [0.0, v[1], v[3]], [0.0, 0.0, 1.0]])
+    dist = np.array(v[4:] + [0.0] * (5 - n)) if n < 8 else np.array(v[4:])
+    w, h = (int(x) for x in d.get("imagersize", [0, 0]))
+    return CameraModel(
+        K=K,
+        dist=dist,
+        model="rational" if n == 8 else "plumb_bob",
+        width=w,
+        height=h,
+        name=Path(source).stem,
+    )
+
+
+def camera_to_mrcal_text(cam: Any) -> str:
+    """mrcal ``.cameramodel`` text (identity extrinsics), OPENCV5 or OPENCV8."""
+    if cam.model == "fisheye":
+        raise InputError(
+            "mrcal's OpenCV lens models have no Kannala-Brandt fisheye here: export refused"
+        )
+    if abs(cam.K[0, 1]) > 0:
+        raise InputError("mrcal intrinsics cannot hold a skewed camera matrix")
+    lm = "LENSMODEL_OPENCV8" if cam.model == "rational" else "LENSMODEL_OPENCV5"
+    intr = [cam.fx, cam.fy, cam.cx, cam.cy, *cam.dist]
+    return (
+        "# generated by calibkit\n{\n"
+        f"    'lensmodel':  '{lm}',\n"
+        f"    'intrinsics': [ {', '.join(repr(float(x)) for x in intr)} ],\n"
+        "    'extrinsics': [ 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 ],\n"
+        f"    'imagersize': [ {cam.width}, {cam.height} ],\n"
+        "}\n"
+    )

@@ -146,7 +146,7 @@ def test_missing_file_and_unknown_format(tmp_path):
         *run_cli("convert", str(p), str(tmp_path / "c.txt")), "cannot tell the camera format"
     )
     _assert_one_line_error(
-        *run_cli("convert", str(p), str(tmp_path / "c.yaml"), "--to", "kalibr"),
+        *run_cli("convert", str(p), str(tmp_path / "c.yaml"), "--to", "colmap"),
         "unknown camera format",
     )
 

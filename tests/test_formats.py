@@ -98,3 +98,109 @@ def test_visp_pose_vector(tmp_path, shared_datasets):
     p.write_text("rows: 6\ncols: 1\ndata: [[1], [2], [3]]\n")
     with pytest.raises(InputError, match="6 values"):
         read_visp_pose_vector(p)
+
+
+KALIBR_TWO = """cam0:
+  camera_model: pinhole
+  intrinsics: [461.629, 460.152, 362.680, 246.049]
+  distortion_model: radtan
+  distortion_coeffs: [-0.27695497, 0.06712482, 0.00087538, 0.00011556]
+  resolution: [752, 480]
+  rostopic: /cam0/image_raw
+cam1:
+  T_cn_cnm1:
+  - [0.9999, 0.0017, -0.0134, -0.1100]
+  - [-0.0017, 0.9999, -0.0010, 0.0004]
+  - [0.0134, 0.0010, 0.9999, -0.0008]
+  - [0.0, 0.0, 0.0, 1.0]
+  camera_model: pinhole
+  intrinsics: [380.0, 381.0, 320.5, 240.5]
+  distortion_model: equidistant
+  distortion_coeffs: [0.01, -0.002, 0.0003, -0.0001]
+  resolution: [640, 480]
+"""
+
+MRCAL_OPENCV8 = """# generated on 2024-01-01 with mrcal
+{
+    'lensmodel':  'LENSMODEL_OPENCV8',
+    # intrinsics are fx,fy,cx,cy,distortion0,distortion1,....
+    'intrinsics': [ 1800.5, 1801.25, 1919.5, 1079.5, 0.12, -0.05, 1e-4, -2e-4, 0.01, 0.4, -0.02, 0.005,],
+    'valid_intrinsics_region': [ [ 0, 0 ], [ 3839, 0 ], [ 3839, 2159 ], [ 0, 2159 ], [ 0, 0 ] ],
+    'extrinsics': [ 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,],
+    'imagersize': [ 3840, 2160 ],
+}
+"""
+
+
+def test_kalibr_two_cameras(tmp_path):
+    from calibkit.camera import CameraModel, load_camera, save_camera
+
+    p = tmp_path / "camchain.yaml"
+    p.write_text(KALIBR_TWO)
+    with pytest.raises(InputError, match=r"2 cameras \(cam0, cam1\); choose one"):
+        load_camera(p)
+    c0 = load_camera_name(p, "cam0")
+    assert (
+        c0.model == "plumb_bob" and c0.dist[4] == 0 and c0.size == (752, 480) and c0.fx == 461.629
+    )
+    c1 = load_camera_name(p, "cam1")
+    assert c1.model == "fisheye" and c1.dist[0] == 0.01
+    # Round trip through calibkit's Kalibr writer.
+    save_camera(tmp_path / "k1.yaml", c1, fmt="kalibr")
+    assert load_camera(tmp_path / "k1.yaml").allclose(c1)
+    # Lossy conversions refuse with the reason.
+    rational = CameraModel(
+        K=c0.K, dist=[0.1, 0, 0, 0, 0, 0.2, 0, 0], model="rational", width=752, height=480
+    )
+    with pytest.raises(InputError, match="no 8-coefficient rational"):
+        save_camera(tmp_path / "r.yaml", rational, fmt="kalibr")
+    with pytest.raises(InputError, match="radtan has no k3"):
+        save_camera(tmp_path / "r.yaml", c0.with_(dist=[0.1, 0, 0, 0, 0.02]), fmt="kalibr")
+    assert not (tmp_path / "r.yaml").exists()
+
+
+def load_camera_name(path, name):
+    from calibkit.camera import load_camera_document
+
+    return load_camera_document(path, camera_name=name)[0]
+
+
+def test_mrcal_cameramodel(tmp_path):
+    from calibkit.camera import load_camera, save_camera
+
+    p = tmp_path / "cam.cameramodel"
+    p.write_text(MRCAL_OPENCV8)
+    c = load_camera(p)
+    assert c.model == "rational" and c.size == (3840, 2160) and c.fy == 1801.25 and c.dist[5] == 0.4
+    save_camera(tmp_path / "back.cameramodel", c)
+    assert load_camera(tmp_path / "back.cameramodel").allclose(c)
+    (tmp_path / "bad.cameramodel").write_text(
+        "{'lensmodel': 'LENSMODEL_SPLINED_STEREOGRAPHIC_order=3', 'intrinsics': [1, 2]}"
+    )
+    with pytest.raises(InputError, match="not supported"):
+        load_camera(tmp_path / "bad.cameramodel")
+
+
+def test_cli_convert_kalibr_and_mrcal(tmp_path):
+    from calibkit.camera import load_camera
+
+    (tmp_path / "camchain.yaml").write_text(KALIBR_TWO)
+    code, _, err = run_cli("convert", str(tmp_path / "camchain.yaml"), str(tmp_path / "c.yaml"))
+    assert code == 2 and "choose one with --camera-name" in err
+    code, _, err = run_cli(
+        "convert",
+        str(tmp_path / "camchain.yaml"),
+        str(tmp_path / "c.cameramodel"),
+        "--camera-name",
+        "cam0",
+    )
+    assert code == 0, err
+    assert load_camera(tmp_path / "c.cameramodel").fx == pytest.approx(461.629)
+    code, _, err = run_cli(
+        "convert",
+        str(tmp_path / "camchain.yaml"),
+        str(tmp_path / "f.cameramodel"),
+        "--camera-name",
+        "cam1",
+    )
+    assert code == 2 and "fisheye" in err and not (tmp_path / "f.cameramodel").exists()

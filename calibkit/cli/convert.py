@@ -8,7 +8,7 @@ import click
 
 from calibkit.errors import InputError
 
-CAMERA_HELP = "ros (camera_info YAML), opencv (FileStorage YAML/XML), json, realsense (SDK JSON)"
+CAMERA_HELP = "ros (camera_info YAML), opencv (FileStorage YAML/XML), json, realsense (SDK JSON), kalibr (camchain YAML), mrcal (.cameramodel)"
 
 
 @click.command(
@@ -17,6 +17,8 @@ Examples:
   calibkit convert camera.yaml camera.xml                 # ROS YAML -> OpenCV XML
   calibkit convert camera.yaml cv.yaml --to opencv        # OpenCV FileStorage YAML
   calibkit convert rs.json camera.yaml                    # RealSense intrinsics -> ROS
+  calibkit convert camchain.yaml cam1.yaml --camera-name cam1   # Kalibr -> ROS
+  calibkit convert camera.yaml camera.cameramodel         # ROS -> mrcal
   calibkit convert poses.csv poses_T.csv --to matrix      # quaternion -> 4x4 rows
   calibkit convert poses.csv rpy.csv --to euler --euler-seq ZYX --angle-unit deg
   calibkit convert poses_mm.csv poses.csv --unit mm       # unlabelled x,y,z in mm
@@ -55,6 +57,9 @@ Examples:
     default=None,
     help="Translation unit of an input pose table whose columns do not state it.",
 )
+@click.option(
+    "--camera-name", help="Which camera of a multi-camera file (Kalibr camchain: cam0, cam1, ...)."
+)
 @click.pass_obj
 def convert(
     obj,
@@ -65,6 +70,7 @@ def convert(
     euler_seq: str,
     angle_unit: str,
     unit: str | None,
+    camera_name: str | None,
 ) -> None:
     """Convert SRC to DST.
 
@@ -91,6 +97,6 @@ def convert(
         return
     from calibkit.camera import load_camera_document, save_camera
 
-    camera, _ = load_camera_document(src, fmt=from_)
+    camera, _ = load_camera_document(src, fmt=from_, camera_name=camera_name)
     save_camera(dst, camera, fmt=to)
     obj.info(f"wrote {camera.model} camera {camera.width}x{camera.height} to {dst}")
