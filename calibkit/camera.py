@@ -880,3 +880,36 @@ def field_of_view_deg(camera: CameraModel) -> tuple[float, float]:
     hfov = np.degrees(np.arccos(np.clip(r[0] @ r[1], -1, 1)))
     vfov = np.degrees(np.arccos(np.clip(r[2] @ r[3], -1, 1)))
     return float(hfov), float(vfov)
+
+
+def solve_board_pose(
+    camera: CameraModel,
+    object_points: np.ndarray,
+    image_points: np.ndarray,
+    *,
+    square_marker: bool = False,
+) -> np.ndarray:
+    """``T_cam_target`` of a planar board from its corners: PnP (IPPE, or IPPE_SQUARE for a
+    single square marker) on the undistorted points, refined by Levenberg–Marquardt.
+
+    Raises
+    ------
+    DegenerateError
+        Fewer than 4 corners inside the model's valid field, or PnP failing.
+    """
+    import cv2
+
+    from calibkit.errors import DegenerateError
+    from calibkit.geometry import transform_from_rotvec
+
+    und = camera.undistort_points(image_points)
+    ok = np.isfinite(und).all(axis=1)
+    if ok.sum() < 4:
+        raise DegenerateError("board corners outside the camera model's valid field")
+    obj, img = np.asarray(object_points, float)[ok], und[ok]
+    flag = cv2.SOLVEPNP_IPPE_SQUARE if square_marker else cv2.SOLVEPNP_IPPE
+    good, rv, tv = cv2.solvePnP(obj, img, camera.K, None, flags=flag)
+    if not good:
+        raise DegenerateError("PnP failed")
+    rv, tv = cv2.solvePnPRefineLM(obj, img, camera.K, None, rv, tv)
+    return transform_from_rotvec(rv.ravel(), tv.ravel())

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from calibkit.errors import InputError
+from calibkit.geometry import homography_dlt
 from calibkit.targets import TargetSpec
 
 __all__ = [
@@ -162,13 +163,6 @@ def edge_width_px(gray: np.ndarray, points: np.ndarray) -> float:
     return contrast / steep
 
 
-def _homography(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
-    """Normalised DLT homography ``dst ~ H src`` (n >= 4 points, (n, 2) each)."""
-    from calibkit.intrinsics import homography_dlt
-
-    return homography_dlt(src, dst)
-
-
 def lattice_rms_px(grid: np.ndarray, image_points: np.ndarray) -> float:
     """Corner noise (px, per coordinate) estimated from third differences along the
     lattice rows and columns.
@@ -239,7 +233,7 @@ def _lattice_is_whole_board(
     """True when, on every side, the band just beyond the lattice's edge squares (1.25
     squares past the last corner row/column) is inside the image and uniformly bright
     (the white margin) instead of a further row of squares."""
-    H = _homography(lg, pts)
+    H = homography_dlt(lg, pts)
     inside = [_sample(gray, H, c + 0.5, r + 0.5) for c in range(nc - 1) for r in range(nr - 1)]
     inside = [v for v in inside if np.isfinite(v)]
     if len(inside) < 4:
@@ -316,7 +310,7 @@ def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tu
         scored.sort(key=lambda s: s[0])
         rms, method, pts = scored[0]
         notes: list[str] = []
-        H = _homography(grid, pts)
+        H = homography_dlt(grid, pts)
         outer = _sample(gray, H, -0.5, -0.5)
         beside = _sample(gray, H, 0.5, -0.5)
         if (cols + rows) % 2 == 1 and np.isfinite(outer) and np.isfinite(beside):

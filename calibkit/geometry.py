@@ -33,6 +33,7 @@ __all__ = [
     "check_transform",
     "compose",
     "euler_from_matrix",
+    "homography_dlt",
     "invert_transform",
     "make_transform",
     "matrix_from_euler",
@@ -562,3 +563,35 @@ def average_transforms(Ts: npt.ArrayLike, weights: npt.ArrayLike | None = None) 
         raise InputError("cannot average an empty set of transforms")
     w = _weights(Ts.shape[0], weights)
     return make_transform(average_rotations(Ts[:, :3, :3], w), w @ Ts[:, :3, 3])
+
+
+# --------------------------------------------------------------------------- homographies
+
+
+def homography_dlt(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Normalised DLT homography ``dst ~ H @ [src, 1]`` from (n, 2) point pairs, n >= 4."""
+    src = np.asarray(src, float)
+    dst = np.asarray(dst, float)
+    if len(src) < 4:
+        raise DegenerateError(f"a homography needs at least 4 points, got {len(src)}")
+
+    def norm(p: np.ndarray) -> np.ndarray:
+        c = p.mean(axis=0)
+        s = np.sqrt(2) / (np.mean(np.linalg.norm(p - c, axis=1)) or 1.0)
+        return np.array([[s, 0, -s * c[0]], [0, s, -s * c[1]], [0, 0, 1]])
+
+    Ts, Td = norm(src), norm(dst)
+    a = np.c_[src, np.ones(len(src))] @ Ts.T
+    b = np.c_[dst, np.ones(len(dst))] @ Td.T
+    n = len(a)
+    A = np.zeros((2 * n, 9))
+    A[0::2, 0:3] = a
+    A[0::2, 6:9] = -b[:, 0:1] * a
+    A[1::2, 3:6] = a
+    A[1::2, 6:9] = -b[:, 1:2] * a
+    _, s, Vt = np.linalg.svd(A)
+    if s[-2] < 1e-12 * s[0]:
+        raise DegenerateError("points are collinear: no homography")
+    Hn = Vt[-1].reshape(3, 3)
+    H = np.linalg.inv(Td) @ Hn @ Ts
+    return H / H[2, 2]

@@ -52,6 +52,7 @@ from calibkit.geometry import (
     rotvec_from_matrix,
     skew,
     transform_distance,
+    transform_from_rotvec,
 )
 
 __all__ = [
@@ -381,7 +382,7 @@ def _robot_M(setup: str, T_base_ee: np.ndarray) -> np.ndarray:
 
 def _small(p: np.ndarray) -> np.ndarray:
     """Transforms (..., 4, 4) from small-motion 6-vectors [rotation vector (rad), translation (m)]."""
-    return make_transform(matrix_from_rotvec(p[..., :3]), p[..., 3:6])
+    return transform_from_rotvec(p[..., :3], p[..., 3:6])
 
 
 def _refine_azb(
@@ -791,13 +792,7 @@ def _reprojection_function(setup: str) -> Any:
     correction, with exact Jacobians wrt the 18 local parameters."""
     import casadi as ca
 
-    def rot(v: Any) -> Any:
-        th2 = ca.dot(v, v)
-        th = ca.sqrt(th2 + 1e-24)
-        K = ca.vertcat(
-            ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0)
-        )
-        return ca.SX.eye(3) + (ca.sin(th) / th) * K + ((1 - ca.cos(th)) / (th2 + 1e-24)) * (K @ K)
+    from calibkit._casadi import rotation_from_rotvec as rot
 
     def mat(flat: Any) -> tuple[Any, Any]:
         R = ca.reshape(flat[0:9], 3, 3).T  # row-major 3x3

@@ -34,7 +34,12 @@ from calibkit._blas import single_threaded_blas
 from calibkit.camera import CameraModel
 from calibkit.detect import ViewObservation
 from calibkit.errors import ConvergenceError, DegenerateError, InputError
-from calibkit.geometry import matrix_from_rotvec, nearest_rotation, rotvec_from_matrix
+from calibkit.geometry import (
+    homography_dlt,
+    nearest_rotation,
+    rotvec_from_matrix,
+    transform_from_rotvec,
+)
 
 __all__ = [
     "CalibrationOptions",
@@ -55,35 +60,6 @@ MODEL_PARAMS = {
 
 
 # --------------------------------------------------------------------------- closed form
-
-
-def homography_dlt(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
-    """Normalised DLT homography ``dst ~ H @ [src, 1]`` from (n, 2) point pairs, n >= 4."""
-    src = np.asarray(src, float)
-    dst = np.asarray(dst, float)
-    if len(src) < 4:
-        raise DegenerateError(f"a homography needs at least 4 points, got {len(src)}")
-
-    def norm(p: np.ndarray) -> np.ndarray:
-        c = p.mean(axis=0)
-        s = np.sqrt(2) / (np.mean(np.linalg.norm(p - c, axis=1)) or 1.0)
-        return np.array([[s, 0, -s * c[0]], [0, s, -s * c[1]], [0, 0, 1]])
-
-    Ts, Td = norm(src), norm(dst)
-    a = np.c_[src, np.ones(len(src))] @ Ts.T
-    b = np.c_[dst, np.ones(len(dst))] @ Td.T
-    n = len(a)
-    A = np.zeros((2 * n, 9))
-    A[0::2, 0:3] = a
-    A[0::2, 6:9] = -b[:, 0:1] * a
-    A[1::2, 3:6] = a
-    A[1::2, 6:9] = -b[:, 1:2] * a
-    _, s, Vt = np.linalg.svd(A)
-    if s[-2] < 1e-12 * s[0]:
-        raise DegenerateError("points are collinear: no homography")
-    Hn = Vt[-1].reshape(3, 3)
-    H = np.linalg.inv(Td) @ Hn @ Ts
-    return H / H[2, 2]
 
 
 def _pose_from_homography(K: np.ndarray, H: np.ndarray) -> np.ndarray:
@@ -237,17 +213,13 @@ class _Projector:
     def _build(model: str) -> Any:
         import casadi as ca
 
+        from calibkit._casadi import rotation_from_rotvec
+
         nk = len(MODEL_PARAMS[model])
         k = ca.SX.sym("k", nk)
         pose = ca.SX.sym("pose", 6)
         X = ca.SX.sym("X", 3)
-        r = pose[0:3]
-        th2 = ca.dot(r, r)
-        th = ca.sqrt(th2 + 1e-24)
-        Kx = ca.vertcat(
-            ca.horzcat(0, -r[2], r[1]), ca.horzcat(r[2], 0, -r[0]), ca.horzcat(-r[1], r[0], 0)
-        )
-        R = ca.SX.eye(3) + (ca.sin(th) / th) * Kx + ((1 - ca.cos(th)) / (th2 + 1e-24)) * (Kx @ Kx)
+        R = rotation_from_rotvec(pose[0:3])
         Xc = R @ X + pose[3:6]
         x, y = Xc[0] / Xc[2], Xc[1] / Xc[2]
         fx, fy, cx, cy = k[0], k[1], k[2], k[3]
@@ -657,10 +629,8 @@ def _pose6(T: np.ndarray) -> np.ndarray:
 
 
 def _T(p6: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = matrix_from_rotvec(p6[:3])
-    T[:3, 3] = p6[3:]
-    return T
+    """``T`` from a 6-vector [rotation vector (rad), translation (m)]."""
+    return transform_from_rotvec(p6[:3], p6[3:])
 
 
 # --------------------------------------------------------------------------- public API

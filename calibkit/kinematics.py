@@ -38,6 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from calibkit.errors import CalibkitWarning, InputError
+from calibkit.io import LENGTH_UNITS_M as LENGTH_UNITS  # the project's one length-unit table
 
 __all__ = [
     "Joint",
@@ -53,7 +54,6 @@ __all__ = [
 
 CONVENTIONS = ("dh", "mdh")
 JOINT_TYPES = ("revolute", "prismatic")
-LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
 ANGLE_UNITS = {"rad": 1.0, "deg": np.pi / 180.0}
 
 

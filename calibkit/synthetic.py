@@ -504,9 +504,7 @@ def synth_handeye_corners(
     """Image-level hand-eye data: true board poses projected through ``camera`` with
     Gaussian corner noise (px); board poses for the pose-based solvers come from PnP on
     those noisy corners, as they would from images. Returns (stations, corners, truth)."""
-    import cv2
-
-    from calibkit.geometry import transform_from_rotvec
+    from calibkit.camera import solve_board_pose
     from calibkit.handeye import BoardCorners, Station
 
     st, truth = synth_handeye_stations(setup, n_stations, rng, robot_noise=robot_noise)
@@ -518,10 +516,7 @@ def synth_handeye_corners(
     for s, (_, T_ct) in zip(st, truth["true_poses"], strict=True):
         uv = camera.project(transform_points(T_ct, P))
         uv = uv + rng.normal(0.0, pixel_noise, uv.shape)
-        und = camera.undistort_points(uv)
-        _, rv, tv = cv2.solvePnP(P, und, camera.K, None, flags=cv2.SOLVEPNP_IPPE)
-        rv, tv = cv2.solvePnPRefineLM(P, und, camera.K, None, rv, tv)
-        stations.append(Station(s.id, s.T_base_ee, transform_from_rotvec(rv.ravel(), tv.ravel())))
+        stations.append(Station(s.id, s.T_base_ee, solve_board_pose(camera, P, uv)))
         corners[s.id] = BoardCorners(object_points=P, image_points=uv)
     return stations, corners, truth
 

@@ -16,11 +16,8 @@ def board_poses_from_images(
     """Detect the board in each image and solve its pose ``T_cam_target`` (PnP on undistorted
     points, refined by Levenberg–Marquardt). Returns ({stem: T}, [(stem, reason)], camera,
     {stem: BoardCorners})."""
-    import cv2
-
-    from calibkit.camera import load_camera
+    from calibkit.camera import load_camera, solve_board_pose
     from calibkit.detect import detect_images, list_images
-    from calibkit.geometry import transform_from_rotvec
     from calibkit.handeye import BoardCorners
     from calibkit.targets import load_target
 
@@ -42,18 +39,13 @@ def board_poses_from_images(
             raise InputError(
                 f"image {v.name} is {v.image_size[0]}x{v.image_size[1]}, camera {camera_path} is {cam.width}x{cam.height}"
             )
-        und = cam.undistort_points(v.image_points)
-        ok = np.isfinite(und).all(axis=1)
-        if ok.sum() < 4:
-            failures.append((v.name, "board corners outside the camera model's valid field"))
+        try:
+            poses[v.name] = solve_board_pose(
+                cam, v.object_points, v.image_points, square_marker=spec.type == "aruco_marker"
+            )
+        except DegenerateError as exc:
+            failures.append((v.name, str(exc)))
             continue
-        flag = cv2.SOLVEPNP_IPPE if spec.type != "aruco_marker" else cv2.SOLVEPNP_IPPE_SQUARE
-        good, rv, tv = cv2.solvePnP(v.object_points[ok], und[ok], cam.K, None, flags=flag)
-        if not good:
-            failures.append((v.name, "PnP failed"))
-            continue
-        rv, tv = cv2.solvePnPRefineLM(v.object_points[ok], und[ok], cam.K, None, rv, tv)
-        poses[v.name] = transform_from_rotvec(rv.ravel(), tv.ravel())
         corners[v.name] = BoardCorners(object_points=v.object_points, image_points=v.image_points)
     return poses, failures, cam, corners
 
