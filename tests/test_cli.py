@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import assert_one_line_error, run_cli
 
 from calibkit.camera import CameraModel, load_camera, save_camera
 from calibkit.cli.main import COMMANDS
@@ -104,13 +104,8 @@ def test_inspect(tmp_path, shared_datasets):
 
 
 def _assert_one_line_error(code, out, err, *needles):
-    assert code == 2, (code, out, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("calibkit: error: ")
-    assert "Traceback" not in err
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
+    """Takes run_cli's (code, stdout, stderr)."""
+    assert_one_line_error(code, err, *needles)
 
 
 @pytest.mark.parametrize(

@@ -7,7 +7,7 @@ import shutil
 import cv2
 import numpy as np
 import pytest
-from conftest import REPO, run_cli
+from conftest import REPO, assert_one_line_error, run_cli
 
 from calibkit.camera import CameraModel, load_camera_document
 from calibkit.io import read_yaml
@@ -32,16 +32,6 @@ def dataset(tmp_path_factory):
         out, load_target(TARGET), np.random.default_rng(21), preset=preset
     )
     return out, truth
-
-
-def _one_line_error(code, err, *needles):
-    assert code == 2, err
-    lines = err.strip().splitlines()
-    assert (
-        len(lines) == 1 and lines[0].startswith("calibkit: error: ") and "Traceback" not in err
-    ), err
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
 
 
 def test_end_to_end_recovers_truth_and_writes_report(tmp_path, dataset):
@@ -115,7 +105,7 @@ def test_empty_folder(tmp_path):
         "-o",
         str(tmp_path / "c.yaml"),
     )
-    _one_line_error(code, err, "no images found")
+    assert_one_line_error(code, err, "no images found")
     assert not (tmp_path / "c.yaml").exists()
 
 
@@ -129,7 +119,7 @@ def test_corrupt_images_listed_and_too_few_views(tmp_path, dataset):
     code, _, err = run_cli(
         "intrinsics", "--target", str(TARGET), "--images", str(imgs), "-o", str(tmp_path / "c.yaml")
     )
-    _one_line_error(code, err, "2 usable view(s)", "need at least 3", "1 failed detection")
+    assert_one_line_error(code, err, "2 usable view(s)", "need at least 3", "1 failed detection")
     assert not (tmp_path / "c.yaml").exists()
 
 
@@ -170,7 +160,9 @@ def test_wrong_board_size_in_spec(tmp_path, dataset):
     code, _, err = run_cli(
         "intrinsics", "--target", str(spec), "--images", str(imgs), "-o", str(tmp_path / "c.yaml")
     )
-    _one_line_error(code, err, "wrong board size", "has 9x6 inner corners, the spec says 10x7")
+    assert_one_line_error(
+        code, err, "wrong board size", "has 9x6 inner corners, the spec says 10x7"
+    )
     assert not (tmp_path / "c.yaml").exists()
 
 
@@ -200,7 +192,7 @@ def test_all_frontal_views(tmp_path):
         "--report",
         str(tmp_path / "rep"),
     )
-    _one_line_error(code, err, "parallel to the image plane")
+    assert_one_line_error(code, err, "parallel to the image plane")
     assert not (tmp_path / "c.yaml").exists() and not (tmp_path / "rep").exists()
 
 
@@ -215,4 +207,4 @@ def test_bad_output_extension(tmp_path, dataset):
         "-o",
         str(tmp_path / "c.txt"),
     )
-    _one_line_error(code, err, "camera files end in")
+    assert_one_line_error(code, err, "camera files end in")
