@@ -23,8 +23,9 @@ loop.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,7 +34,17 @@ import numpy.typing as npt
 from calibkit.camera import CameraModel
 from calibkit.errors import InputError
 
-__all__ = ["ESTIMATORS", "Estimate", "depth_from_uint16", "estimate", "to_base"]
+__all__ = [
+    "ESTIMATORS",
+    "Estimate",
+    "Located",
+    "depth_files",
+    "depth_from_uint16",
+    "estimate",
+    "locate_boxes",
+    "read_depth",
+    "to_base",
+]
 
 
 @dataclass(frozen=True)
@@ -412,3 +423,91 @@ def to_base(
             )
         T_base_cam = T_base_ee @ T_ee_cam
     return transform_points(T_base_cam, p_cam)
+
+
+# --------------------------------------------------------------------------- files and frames
+
+
+def depth_files(spec: Path) -> dict[str, Path]:
+    """Depth images of a folder (or one file) by frame name (file stem)."""
+    if spec.is_dir():
+        files = sorted(
+            p for p in spec.iterdir() if p.suffix.lower() in (".png", ".tif", ".tiff", ".npy")
+        )
+        if not files:
+            raise InputError(f"{spec}: no depth images (.png uint16, .tif, .npy float metres)")
+        return {p.stem: p for p in files}
+    if spec.is_file():
+        return {spec.stem: spec}
+    raise InputError(f"{spec}: no such depth file or folder")
+
+
+def read_depth(path: Path, scale: float) -> np.ndarray:
+    """A depth image as float32 metres with NaN holes: uint16 PNG × ``scale`` (m per unit),
+    float32 TIFF or ``.npy`` in metres."""
+    import cv2
+
+    if path.suffix.lower() == ".npy":
+        d = np.load(path)
+        if d.dtype.kind != "f":
+            raise InputError(f"{path}: .npy depth must be float metres, got {d.dtype}")
+        d = d.astype(np.float32)
+        d[~(d > 0)] = np.nan
+        return d
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is None:
+        raise InputError(f"{path}: cannot read depth image")
+    if raw.ndim != 2:
+        raise InputError(
+            f"{path}: depth must be a single-channel image, got {raw.shape[2]} channels"
+        )
+    if raw.dtype == np.uint16:
+        return depth_from_uint16(raw, scale)
+    if raw.dtype == np.float32:
+        d = raw.copy()
+        d[~(d > 0)] = np.nan
+        return d
+    raise InputError(
+        f"{path}: unknown depth unit: {raw.dtype} image (expected uint16 with --depth-scale, or float32 metres)"
+    )
+
+
+@dataclass(frozen=True)
+class Located:
+    """One box of one frame, located: camera-frame point, base-frame point when the
+    frame chain is known (NaN otherwise or when rejected)."""
+
+    box: int
+    cls: int
+    p_cam: np.ndarray
+    p_base: np.ndarray | None
+    status: str
+    valid_ratio: float
+    truth: str
+    reason: str
+
+
+def locate_boxes(
+    camera: CameraModel,
+    depth: np.ndarray,
+    boxes: Sequence[Any],
+    method: str,
+    *,
+    T_base_cam: np.ndarray | None = None,
+    **params: Any,
+) -> list[Located]:
+    """Run ``method`` on every box of one frame (``boxes``: objects with ``as_array()``
+    and ``cls``, e.g. :class:`calibkit.detectors.Box`). A box outside the image becomes
+    a rejected entry with the reason, so one bad detection does not stop a run."""
+    out = []
+    for k, b in enumerate(boxes):
+        try:
+            e = estimate(method, camera, depth, b.as_array(), **params)
+            p, status, reason, ratio, truth = e.p_cam, e.status, e.reason, e.valid_ratio, e.truth
+        except InputError as exc:
+            if depth.shape != (camera.height, camera.width):
+                raise
+            p, status, reason, ratio, truth = np.full(3, np.nan), "rejected", str(exc), 0.0, ""
+        pb = None if T_base_cam is None else T_base_cam[:3, :3] @ p + T_base_cam[:3, 3]
+        out.append(Located(k, int(b.cls), p, pb, status, float(ratio), truth, reason))
+    return out

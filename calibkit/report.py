@@ -44,9 +44,15 @@ class Report:
     def text(self, md: str) -> None:
         self.blocks.append(("md", md.rstrip() + "\n"))
 
-    def table(self, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
+    def table(
+        self, header: Sequence[str], rows: Sequence[Sequence[Any]], *, decimals: int | None = None
+    ) -> None:
+        """A Markdown table; floats with 4 significant digits, or ``decimals`` fixed."""
+
         def cell(v: Any) -> str:
             if isinstance(v, float):
+                if decimals is not None:
+                    return f"{v:.{decimals}f}"
                 return f"{v:.4g}" if abs(v) < 1e5 else f"{v:.6g}"
             return str(v).replace("|", "\\|")
 
@@ -415,3 +421,533 @@ def handeye_report(result: Any, folder: Path, *, command: str = "") -> None:
         for r in result.residuals:
             wr.writerow([r["id"], f"{r['translation_mm']:.6f}", f"{r['rotation_deg']:.6f}"])
     rep.write(folder)
+
+
+# --------------------------------------------------------------------------- localisation errors
+
+#: Most points drawn in one scatter plot; larger tables are sampled (stated in the caption).
+MAX_PLOT_POINTS = 5000
+_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
+
+
+def _mm_columns(table: Any) -> Any:
+    """Metrics table in metres → the report's millimetre columns (names carry the unit)."""
+    out = table.copy()
+    for c in list(out.columns):
+        if c in ("rmse", "mae", "bias", "std", "sem", "max_abs", "median", "p95_abs") or c.endswith(
+            ("_ci_lo", "_ci_hi")
+        ):
+            out[c] = out[c] * 1000.0
+            out = out.rename(columns={c: f"{c}_mm"})
+    return out
+
+
+def _parse_limits_mm(limits: dict[str, dict[str, float]] | None) -> dict[str, dict[str, float]]:
+    return {s: {a: v / 1000.0 for a, v in per.items()} for s, per in (limits or {}).items()}
+
+
+def _sample(n: int, rng: np.random.Generator) -> np.ndarray:
+    return (
+        np.sort(rng.choice(n, MAX_PLOT_POINTS, replace=False))
+        if n > MAX_PLOT_POINTS
+        else np.arange(n)
+    )
+
+
+def _json_safe(obj: Any) -> Any:
+    """NaN / inf → null (JSON has no NaN); other non-JSON scalars → str."""
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, float):
+        return obj if np.isfinite(obj) else None
+    if obj is None or isinstance(obj, (str, int, bool)):
+        return obj
+    return str(obj)
+
+
+def _groups_of(df: Any, col: str | None) -> list[tuple[str, np.ndarray]]:
+    if col is None:
+        return [("all", np.arange(len(df)))]
+    return [
+        (str(k), np.asarray(v))
+        for k, v in df.groupby(col, sort=True, observed=True).indices.items()
+    ]
+
+
+def error_report(
+    data: Any,
+    folder: Path,
+    *,
+    by: Sequence[str] = (),
+    object_size_mm: float | None = None,
+    limits_mm: dict[str, dict[str, float]] | None = None,
+    target_col: str | None = None,
+    title: str = "calibkit localisation error report",
+    command: str = "",
+    rerun_path: Path | None = None,
+    verdict_by: Sequence[str] | None = None,
+    n_boot: int = 1000,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Write the error report of an :class:`calibkit.evaluate.ErrorData` into ``folder``.
+
+    Files: ``errors.csv`` (per sample, mm), ``metrics.csv`` (one row per group × axis,
+    every statistic, units in the column names), ``metrics.json``, ``report.md``,
+    ``report.html``, ``pred_vs_truth.png``, ``error_boxplot.png``,
+    ``error_vs_distance.png``, ``scatter_3d.png``; with ``target_col`` also
+    ``per_target.csv`` and ``repeatability.csv``; ``rerun_path`` adds a ``.rrd``.
+
+    ``limits_mm`` = ``{"rmse": {"x": 1.0, …}, "mae": {…}}`` gives the verdict: every group
+    of ``verdict_by`` (default: all of ``by``; ``[]``: the overall rows) must be at or
+    below its limit. Returns a summary: the metrics table (mm), the checks and ``passed``.
+    """
+    import json
+
+    from calibkit.evaluate import PRED, TRUTH
+    from calibkit.io import atomic_path, atomic_write, to_builtin
+    from calibkit.metrics import check_thresholds, metrics_table, repeatability_table
+
+    df = data.df
+    missing = [c for c in [*by, *([target_col] if target_col else [])] if c not in df.columns]
+    if missing:
+        from calibkit.errors import InputError
+
+        raise InputError(
+            f"{data.source}: no column {', '.join(missing)} to group by; found: {', '.join(map(str, df.columns))}"
+        )
+    size_m = object_size_mm / 1000.0 if object_size_mm else None
+    table_m, settings = metrics_table(
+        df, by=by, truth_cols=TRUTH, pred_cols=PRED, object_size=size_m, n_boot=n_boot, seed=seed
+    )
+    checks = check_thresholds(
+        table_m,
+        _parse_limits_mm(limits_mm),
+        by=list(by) if verdict_by is None else list(verdict_by),
+        group_cols=by,
+    )
+    passed = all(c.passed for c in checks)
+    table = _mm_columns(table_m)
+
+    # ---- per-sample table (mm)
+    T = df[list(TRUTH)].to_numpy() * 1000.0
+    P = df[list(PRED)].to_numpy() * 1000.0
+    E = P - T
+    e3 = np.linalg.norm(E, axis=1)
+    samples = df.drop(columns=list(TRUTH + PRED)).copy()
+    for j, a in enumerate("xyz"):
+        samples[f"true_{a}_mm"] = T[:, j]
+    for j, a in enumerate("xyz"):
+        samples[f"pred_{a}_mm"] = P[:, j]
+    for j, a in enumerate("xyz"):
+        samples[f"err_{a}_mm"] = E[:, j]
+    samples["err_3d_mm"] = e3
+    with atomic_path(folder / "errors.csv") as tmp:
+        samples.to_csv(tmp, index=False, float_format="%.4f")
+    with atomic_path(folder / "metrics.csv") as tmp:
+        table.to_csv(tmp, index=False, float_format="%.6g")
+
+    rep = Report(title)
+    if command:
+        rep.text(f"Command: `{command}`")
+    rep.heading("Summary")
+    lines = [
+        f"- {data.n} samples from `{data.source}`"
+        + (f", points in the **{data.frame}** frame" if data.frame else ""),
+        "- errors are prediction − truth, in mm; 3D is the Euclidean error",
+        f"- 95 % intervals: percentile bootstrap, {settings['bootstrap_resamples']} resamples (seed {seed})",
+    ]
+    if object_size_mm:
+        lines.append(f"- relative errors normalised by an object size of {object_size_mm:g} mm")
+    lines += [f"- {n}" for n in data.notes]
+    rep.text("\n".join(lines))
+    if checks:
+        rep.heading("Verdict: " + ("PASS" if passed else "FAIL"))
+        rep.table(
+            ["group", "axis", "statistic", "value mm", "limit mm", "result"],
+            [
+                (
+                    c.group,
+                    c.axis,
+                    c.statistic,
+                    1000 * c.value,
+                    1000 * c.limit,
+                    "pass" if c.passed else "**FAIL**",
+                )
+                for c in checks
+            ],
+            decimals=3,
+        )
+
+    def overview(sub: Any, label_cols: Sequence[str]) -> None:
+        rows = []
+        for key, g in sub.groupby(list(label_cols), sort=False) if label_cols else [("all", sub)]:
+            key = key if isinstance(key, tuple) else (key,)
+            r = {a: g[g["axis"] == a].iloc[0] for a in ("x", "y", "z", "3d")}
+            rows.append(
+                (
+                    *key,
+                    int(r["x"]["n"]),
+                    *(float(r[a]["rmse_mm"]) for a in ("x", "y", "z", "3d")),
+                    *(float(r[a]["mae_mm"]) for a in ("x", "y", "z")),
+                    *(float(r[a]["bias_mm"]) for a in ("x", "y", "z")),
+                    float(r["3d"]["max_abs_mm"]),
+                    f"{r['3d']['rmse_ci_lo_mm']:.2f}–{r['3d']['rmse_ci_hi_mm']:.2f}",
+                )
+            )
+        rep.table(
+            [
+                *(label_cols or ["group"]),
+                "n",
+                "RMSE x",
+                "RMSE y",
+                "RMSE z",
+                "RMSE 3D",
+                "MAE x",
+                "MAE y",
+                "MAE z",
+                "bias x",
+                "bias y",
+                "bias z",
+                "max 3D",
+                "RMSE 3D 95 % CI",
+            ],
+            rows,
+            decimals=2,
+        )
+
+    rep.heading("Errors (mm)")
+    if not by:
+        overview(table, [])
+    else:
+        for col in by:
+            others = [c for c in by if c != col]
+            sub = (
+                table[
+                    (table[col].astype(str) != "all")
+                    & np.all([table[c].astype(str) == "all" for c in others], axis=0)
+                ]
+                if others
+                else table[table[col].astype(str) != "all"]
+            )
+            rep.text(f"By **{col}**:")
+            overview(sub, [col])
+        if len(by) >= 2:
+            a, b = by[0], by[1]
+            fine = table[
+                (table[a].astype(str) != "all")
+                & (table[b].astype(str) != "all")
+                & (table["axis"] == "3d")
+            ]
+            if len(by) == 2 and len(fine):
+                rows_a = list(dict.fromkeys(fine[a].tolist()))
+                cols_b = list(dict.fromkeys(table.loc[(table[b].astype(str) != "all"), b].tolist()))
+                cell = {(r[a], r[b]): float(r["rmse_mm"]) for _, r in fine.iterrows()}
+                rep.text(f"3D RMSE (mm), **{a}** × **{b}**:")
+                rep.table(
+                    [a, *map(str, cols_b)],
+                    [(i, *(cell.get((i, j), "–") for j in cols_b)) for i in rows_a],
+                    decimals=2,
+                )
+        overall = table[np.all([table[c].astype(str) == "all" for c in by], axis=0)]
+        rep.text("All samples together:")
+        overview(overall, [])
+    if object_size_mm:
+        ov = table[np.all([table[c].astype(str) == "all" for c in by], axis=0)] if by else table
+        rep.text(
+            "Relative to the object size: "
+            + ", ".join(f"{r['axis']} RMSE {r['rel_rmse_pct']:.2f} %" for _, r in ov.iterrows())
+        )
+    rep.text(
+        "Every statistic (n, RMSE, MAE, bias, std (n−1), SEM, max, median, P95, intervals) per group and axis: `metrics.csv`, `metrics.json`; every sample: `errors.csv`."
+    )
+    for name, extra in data.extra_tables.items():
+        rep.heading(f"{name.capitalize()} counts")
+        rep.table(list(map(str, extra.columns)), [tuple(r) for r in extra.itertuples(index=False)])
+
+    rep_summary = None
+    if target_col:
+        per, rsum = repeatability_table(
+            df, target_col=target_col, by=by[:1], truth_cols=TRUTH, pred_cols=PRED
+        )
+        for c in per.columns:
+            if c.startswith(("mean_err_", "trial_std_")):
+                per[c] = per[c] * 1000.0
+                per = per.rename(columns={c: f"{c}_mm"})
+        for c in ("acc_rmse", "acc_mae", "acc_bias", "repeat_std"):
+            rsum[c] = rsum[c] * 1000.0
+            rsum = rsum.rename(columns={c: f"{c}_mm"})
+        with atomic_path(folder / "per_target.csv") as tmp:
+            per.to_csv(tmp, index=False, float_format="%.4f")
+        with atomic_path(folder / "repeatability.csv") as tmp:
+            rsum.to_csv(tmp, index=False, float_format="%.6g")
+        rep.heading("Repeated trials")
+        rep.text(
+            f"Trials grouped by `{target_col}`. *Accuracy* is computed from the per-target mean error "
+            "(one sample per target, trials averaged); *repeatability* is the pooled trial-to-trial "
+            "standard deviation within targets (n − 1). Per target: `per_target.csv`."
+        )
+        rep.table(
+            [
+                *by[:1],
+                "axis",
+                "targets",
+                "trials",
+                "accuracy RMSE mm",
+                "accuracy MAE mm",
+                "bias mm",
+                "repeatability σ mm",
+            ],
+            [
+                (
+                    *(r[c] for c in by[:1]),
+                    r["axis"],
+                    int(r["n_targets"]),
+                    int(r["trials"]),
+                    float(r["acc_rmse_mm"]),
+                    float(r["acc_mae_mm"]),
+                    float(r["acc_bias_mm"]),
+                    float(r["repeat_std_mm"]),
+                )
+                for _, r in rsum.iterrows()
+            ],
+            decimals=3,
+        )
+        rep_summary = rsum
+
+    # ---- plots
+    plt = _plt()
+    rng = np.random.default_rng(seed)
+    idx = _sample(len(df), rng)
+    shown = "" if len(idx) == len(df) else f" ({len(idx):,} of {len(df):,} samples shown)"
+    hue = by[0] if by else None
+    groups = _groups_of(df, hue)
+    sel = set(idx.tolist()) if len(idx) < len(df) else None
+
+    def pick(ix: np.ndarray) -> np.ndarray:
+        return ix if sel is None else np.array([i for i in ix if i in sel], int)
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.4), dpi=110)
+    for j, (ax, a) in enumerate(zip(axes, "xyz", strict=True)):
+        lo, hi = float(min(T[:, j].min(), P[:, j].min())), float(max(T[:, j].max(), P[:, j].max()))
+        pad = 0.05 * (hi - lo + 1e-9)
+        for k, (name, ix) in enumerate(groups[:8]):
+            c = _COLOURS[k % len(_COLOURS)]
+            s = pick(ix)
+            ax.scatter(T[s, j], P[s, j], s=9, alpha=0.6, color=c, lw=0)
+            if len(ix) >= 2 and np.ptp(T[ix, j]) > 0:
+                slope, icpt = np.polyfit(T[ix, j], P[ix, j], 1)
+                res = P[ix, j] - (slope * T[ix, j] + icpt)
+                r2 = 1 - np.sum(res**2) / max(np.sum((P[ix, j] - P[ix, j].mean()) ** 2), 1e-30)
+                xs = np.array([lo - pad, hi + pad])
+                lbl = f"{name + ': ' if hue else ''}slope {slope:.4f}, icpt {icpt:+.2f} mm, R² {r2:.4f}"
+                ax.plot(xs, slope * xs + icpt, color=c, lw=1.2, label=lbl)
+        ax.plot([lo - pad, hi + pad], [lo - pad, hi + pad], "k--", lw=0.8, label="identity")
+        ax.set_xlim(lo - pad, hi + pad)
+        ax.set_ylim(lo - pad, hi + pad)
+        ax.set_aspect("equal")
+        ax.set_xlabel(f"true {a} [mm]")
+        ax.set_ylabel(f"predicted {a} [mm]")
+        ax.set_title(f"{a}: predicted vs true")
+        ax.legend(fontsize=6.5, loc="upper left")
+    fig.tight_layout()
+    _save(fig, folder / "pred_vs_truth.png", atomic_path)
+    rep.heading("Plots")
+    rep.figure(
+        "pred_vs_truth.png",
+        f"Predicted vs true position per axis with the identity line and a least-squares line (slope, intercept, R²) per {hue or 'table'}{shown}",
+    )
+
+    # box plots: hue = by[0]; positions = by[1] when given
+    pos_col = by[1] if len(by) > 1 else None
+    pos_groups = _groups_of(df, pos_col)
+    fig, axes = plt.subplots(1, 4, figsize=(15, 5.0), dpi=110)
+    cols = [E[:, 0], E[:, 1], E[:, 2], e3]
+    for ax, vals, a in zip(axes, cols, ["x", "y", "z", "3D"], strict=True):
+        nh = len(groups[:8])
+        width = 0.8 / nh
+        for k, (name, ix) in enumerate(groups[:8]):
+            data_k, pos_k = [], []
+            for p_i, (_, px) in enumerate(pos_groups):
+                sel_ix = np.intersect1d(ix, px, assume_unique=True)
+                if len(sel_ix):
+                    data_k.append(vals[sel_ix])
+                    pos_k.append(p_i + (k - (nh - 1) / 2) * width)
+            if not data_k:
+                continue
+            bp = ax.boxplot(
+                data_k,
+                positions=pos_k,
+                widths=width * 0.9,
+                patch_artist=True,
+                showfliers=True,
+                flierprops={"markersize": 2, "alpha": 0.4},
+                manage_ticks=False,
+            )
+            for patch in bp["boxes"]:
+                patch.set_facecolor(_COLOURS[k % len(_COLOURS)])
+                patch.set_alpha(0.55)
+            ax.plot(
+                [],
+                [],
+                color=_COLOURS[k % len(_COLOURS)],
+                lw=6,
+                alpha=0.55,
+                label=name if hue else "all",
+            )
+        ax.set_xticks(
+            range(len(pos_groups)),
+            [n for n, _ in pos_groups],
+            rotation=30 if pos_col else 0,
+            fontsize=8,
+        )
+        if pos_col:
+            ax.set_xlabel(pos_col)
+        if a != "3D":
+            ax.axhline(0, color="k", lw=0.6)
+        ax.set_ylabel(f"{'signed ' if a != '3D' else ''}error {a} [mm]")
+        ax.set_title(f"{a} error")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(
+        handles,
+        labels,
+        loc="upper center",
+        ncol=min(len(labels), 8),
+        fontsize=8,
+        title=hue,
+        title_fontsize=8,
+        frameon=False,
+    )
+    fig.tight_layout(rect=(0, 0, 1, 0.86))
+    _save(fig, folder / "error_boxplot.png", atomic_path)
+    rep.figure(
+        "error_boxplot.png",
+        f"Error per axis (box: quartiles, whiskers 1.5 IQR, dots beyond) per {hue or 'table'}"
+        + (f" and {pos_col}" if pos_col else ""),
+    )
+
+    # error vs distance
+    if "distance_m" in df.columns:
+        dist, dlabel = df["distance_m"].to_numpy(float), "camera-to-object distance [m]"
+    elif "distance_mm" in df.columns:
+        dist, dlabel = df["distance_mm"].to_numpy(float) / 1000, "distance [m]"
+    else:
+        dist, dlabel = (
+            np.linalg.norm(T, axis=1) / 1000,
+            "distance of the true point from the frame origin [m]",
+        )
+    fig, ax = plt.subplots(figsize=(8, 4.4), dpi=110)
+    edges = np.linspace(np.nanmin(dist), np.nanmax(dist) + 1e-9, 7)
+    for k, (name, ix) in enumerate(groups[:8]):
+        c = _COLOURS[k % len(_COLOURS)]
+        s = pick(ix)
+        ax.scatter(dist[s], e3[s], s=8, alpha=0.45, color=c, lw=0)
+        b = np.digitize(dist[ix], edges) - 1
+        mid, rm = [], []
+        for q in range(len(edges) - 1):
+            m = b == q
+            if m.sum() >= 3:
+                mid.append(0.5 * (edges[q] + edges[q + 1]))
+                rm.append(np.sqrt(np.mean(e3[ix][m] ** 2)))
+        ax.plot(
+            mid, rm, "-o", color=c, ms=4, label=f"{name if hue else 'all'} (RMSE per distance band)"
+        )
+    ax.set_xlabel(dlabel)
+    ax.set_ylabel("3D error [mm]")
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_title("3D error vs distance")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    _save(fig, folder / "error_vs_distance.png", atomic_path)
+    rep.figure(
+        "error_vs_distance.png",
+        f"3D error of every sample against distance, with the RMSE per distance band (lines){shown}",
+    )
+
+    # 3D scatter: positions, and the error cloud around the truth
+    fig = plt.figure(figsize=(12, 5.4), dpi=110)
+    ax1 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 2, 2, projection="3d")
+    ax1.scatter(*T[idx].T, s=10, color="k", marker="o", label="truth", depthshade=False)
+    for k, (name, ix) in enumerate(groups[:8]):
+        c = _COLOURS[k % len(_COLOURS)]
+        s = pick(ix)
+        ax1.scatter(
+            *P[s].T, s=8, color=c, marker="x", label=name if hue else "prediction", depthshade=False
+        )
+        ax2.scatter(
+            *E[s].T,
+            s=8,
+            color=c,
+            alpha=0.6,
+            label=name if hue else "prediction − truth",
+            depthshade=False,
+        )
+    ax2.scatter([0], [0], [0], s=60, color="k", marker="+", label="truth")
+    r = float(np.percentile(np.abs(E), 99)) if len(E) else 1.0
+    for setlim in (ax2.set_xlim, ax2.set_ylim, ax2.set_zlim):
+        setlim(-r, r)
+    for ax, what in ((ax1, "position"), (ax2, "error")):
+        ax.set_xlabel(f"x {what} [mm]")
+        ax.set_ylabel(f"y {what} [mm]")
+        ax.set_zlabel(f"z {what} [mm]")
+        ax.legend(fontsize=7, loc="upper left")
+    ax1.set_title("Predictions (x) and truth (o)")
+    ax2.set_title("Prediction − truth (axes clipped at the 99th percentile)")
+    fig.tight_layout()
+    _save(fig, folder / "scatter_3d.png", atomic_path)
+    rep.figure(
+        "scatter_3d.png",
+        f"Left: true and predicted positions; right: the error vectors around the truth at the origin{shown}",
+    )
+
+    doc = {
+        "kind": "error_metrics",
+        "source": data.source,
+        "frame": data.frame,
+        "unit": "mm",
+        "n_samples": data.n,
+        "group_by": list(by),
+        "object_size_mm": object_size_mm,
+        "settings": settings,
+        "excluded_rows": data.excluded,
+        "notes": data.notes,
+        "metrics": table.to_dict(orient="records"),
+        "verdict": None
+        if not checks
+        else {
+            "passed": passed,
+            "checks": [
+                {
+                    "group": c.group,
+                    "axis": c.axis,
+                    "statistic": f"{c.statistic}_mm",
+                    "value": 1000 * c.value,
+                    "limit": 1000 * c.limit,
+                    "passed": c.passed,
+                }
+                for c in checks
+            ],
+        },
+    }
+    if rep_summary is not None:
+        doc["repeatability"] = rep_summary.to_dict(orient="records")
+    for name, extra in data.extra_tables.items():
+        doc[name] = extra.to_dict(orient="records")
+    with atomic_write(folder / "metrics.json") as fh:
+        json.dump(_json_safe(to_builtin(doc)), fh, indent=1, allow_nan=False)
+    if rerun_path is not None:
+        from calibkit.rerun_bridge import record_errors
+
+        record_errors(
+            rerun_path,
+            T / 1000.0,
+            P / 1000.0,
+            [n for n, _ in groups],
+            [ix for _, ix in groups],
+            frame=data.frame or "world",
+        )
+    rep.write(folder)
+    return {"table": table, "checks": checks, "passed": passed, "settings": settings}

@@ -105,3 +105,39 @@ def record_points(
                 rec.log(f"{frame_name}/cam", _tf(rr, T), rr.TransformAxes3D(0.05))
         rec.flush()
         del rec
+
+
+def record_errors(
+    path: str | os.PathLike[str],
+    truth: np.ndarray,
+    pred: np.ndarray,
+    group_names: Sequence[str],
+    group_index: Sequence[np.ndarray],
+    *,
+    frame: str = "world",
+) -> None:
+    """Record true points (static, black) and predictions per group with a line from each
+    truth to its prediction, in metres under ``<frame>/``."""
+    import rerun as rr
+
+    from calibkit.io import atomic_path
+
+    palette = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (255, 127, 14), (148, 103, 189)]
+    p = Path(path)
+    with atomic_path(p) as tmp:
+        rec = rr.RecordingStream("calibkit_errors")
+        rec.save(str(tmp))
+        rec.log(frame, rr.Transform3D(), rr.TransformAxes3D(0.1), static=True)
+        rec.log(f"{frame}/truth", rr.Points3D(truth, radii=0.004, colors=(20, 20, 20)), static=True)
+        for k, (name, ix) in enumerate(zip(group_names, group_index, strict=True)):
+            c = palette[k % len(palette)]
+            rec.log(
+                f"{frame}/pred/{name}", rr.Points3D(pred[ix], radii=0.003, colors=c), static=True
+            )
+            rec.log(
+                f"{frame}/error/{name}",
+                rr.LineStrips3D(np.stack([truth[ix], pred[ix]], axis=1), colors=c, radii=0.001),
+                static=True,
+            )
+        rec.flush()
+        del rec

@@ -20,7 +20,7 @@ import numpy as np
 
 from calibkit.camera import CameraModel
 from calibkit.errors import InputError
-from calibkit.geometry import make_transform, matrix_from_rotvec, transform_points
+from calibkit.geometry import invert_transform, make_transform, matrix_from_rotvec, transform_points
 from calibkit.targets import TargetSpec
 
 __all__ = [
@@ -676,6 +676,26 @@ def render_scene_frame(
     }
 
 
+#: The camera mount of the eye-in-hand scenes: 60 mm ahead of the flange, 35 mm to the
+#: side, rotated 4° about the flange z axis (a typical RGB-D bracket).
+SCENE_T_EE_CAM = make_transform(matrix_from_rotvec([0.0, 0.0, np.radians(4.0)]), [0.035, 0.0, 0.06])
+
+
+def scene_camera_pose(rng: np.random.Generator) -> np.ndarray:
+    """``T_base_cam`` of a camera 0.75–0.95 m above a working area around (0.5, 0, 0) m,
+    optical axis down (−z of the base) within 12°, random yaw."""
+    yaw = rng.uniform(-np.pi, np.pi)
+    tilt = rng.normal(size=2)
+    tilt *= np.radians(rng.uniform(0, 12)) / np.linalg.norm(tilt)
+    R = (
+        matrix_from_rotvec([np.pi, 0.0, 0.0])
+        @ matrix_from_rotvec([0.0, 0.0, yaw])
+        @ matrix_from_rotvec([tilt[0], tilt[1], 0.0])
+    )
+    t = np.array([0.5 + rng.uniform(-0.1, 0.1), rng.uniform(-0.15, 0.15), rng.uniform(0.75, 0.95)])
+    return make_transform(R, t)
+
+
 def make_scene_dataset(
     out_dir: str | Path,
     camera: CameraModel,
@@ -685,8 +705,15 @@ def make_scene_dataset(
     occlusion: str = "mixed",
     n_objects: int = 4,
     depth_scale_m_per_unit: float = 0.001,
+    T_ee_cam: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Write RGB-D frames with ground truth (see :func:`render_scene_frame`).
+
+    With ``T_ee_cam`` (eye-in-hand) every frame also gets a robot pose — the camera
+    0.75–0.95 m above the base's working area looking down, tilted up to 12° — written to
+    ``robot_poses.csv`` (``T_base_ee``, ids = frame names); ``truth.csv`` then also
+    holds the centres and surface points in the base frame, and ``handeye_truth.yaml``
+    the true ``T_ee_cam``.
 
     Layout: ``rgb/<frame>.png``, ``depth/<frame>.png`` (uint16, ``depth_scale_m_per_unit``),
     ``labels/<frame>.txt`` (YOLO), ``boxes.csv`` (pixels), ``truth.csv`` (object centre
@@ -706,10 +733,15 @@ def make_scene_dataset(
     levels = list(OCCLUSION_LEVELS) if occlusion == "mixed" else [occlusion]
     rows_b, rows_t = [], []
     W, H = camera.size
+    robot: list[np.ndarray] = []
     for i in range(n_frames):
         level = levels[i % len(levels)]
         fr = render_scene_frame(camera, rng, n_objects=n_objects, occlusion=level)
         name = f"frame_{i:03d}"
+        T_base_cam = None
+        if T_ee_cam is not None:
+            T_base_cam = scene_camera_pose(rng)
+            robot.append(T_base_cam @ invert_transform(T_ee_cam))
         raw = np.where(
             np.isfinite(fr["depth_m"]), np.round(fr["depth_m"] / depth_scale_m_per_unit), 0
         )
@@ -733,17 +765,11 @@ def make_scene_dataset(
                 f"0 {(b[0] + b[2]) / 2 / W:.6f} {(b[1] + b[3]) / 2 / H:.6f} {(b[2] - b[0]) / W:.6f} {(b[3] - b[1]) / H:.6f}"
             )
             rows_b.append([name, k, 0, *(f"{v:.2f}" for v in b)])
-            rows_t.append(
-                [
-                    name,
-                    k,
-                    *(f"{v:.6f}" for v in c),
-                    *(f"{v:.6f}" for v in s),
-                    f"{r:.6f}",
-                    f"{o:.4f}",
-                    level,
-                ]
-            )
+            row = [name, k, *(f"{v:.6f}" for v in c), *(f"{v:.6f}" for v in s)]
+            row += [f"{r:.6f}", f"{o:.4f}", level]
+            if T_base_cam is not None:
+                row += [f"{v:.6f}" for v in transform_points(T_base_cam, np.stack([c, s])).ravel()]
+            rows_t.append(row)
             k += 1
         with atomic_write(out / "labels" / f"{name}.txt") as fh:
             fh.write("\n".join(lines) + ("\n" if lines else ""))
@@ -767,8 +793,38 @@ def make_scene_dataset(
                 "occlusion_fraction",
                 "occlusion",
             ]
+            + (
+                [
+                    "x_base_m",
+                    "y_base_m",
+                    "z_base_m",
+                    "surface_x_base_m",
+                    "surface_y_base_m",
+                    "surface_z_base_m",
+                ]
+                if T_ee_cam is not None
+                else []
+            )
         )
         w.writerows(rows_t)
+    if T_ee_cam is not None:
+        from calibkit.geometry import quat_xyzw_from_matrix
+        from calibkit.io import PoseTable, write_poses_csv, write_yaml
+
+        ids = tuple(f"frame_{i:03d}" for i in range(n_frames))
+        write_poses_csv(out / "robot_poses.csv", PoseTable(np.array(robot), ids, "T_base_ee"))
+        write_yaml(
+            out / "handeye_truth.yaml",
+            {
+                "kind": "handeye_truth",
+                "setup": "eye-in-hand",
+                "T_ee_cam": {
+                    "matrix": T_ee_cam.tolist(),
+                    "translation_m": T_ee_cam[:3, 3].tolist(),
+                    "quaternion_xyzw": quat_xyzw_from_matrix(T_ee_cam[:3, :3]).tolist(),
+                },
+            },
+        )
     save_camera(
         out / "camera.yaml", camera, extra={"depth_scale_m_per_unit": depth_scale_m_per_unit}
     )

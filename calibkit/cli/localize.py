@@ -10,49 +10,6 @@ import numpy as np
 from calibkit.errors import InputError
 
 
-def _depth_files(spec: Path) -> dict[str, Path]:
-    if spec.is_dir():
-        files = sorted(
-            p for p in spec.iterdir() if p.suffix.lower() in (".png", ".tif", ".tiff", ".npy")
-        )
-        if not files:
-            raise InputError(f"{spec}: no depth images (.png uint16, .tif, .npy float metres)")
-        return {p.stem: p for p in files}
-    if spec.is_file():
-        return {spec.stem: spec}
-    raise InputError(f"{spec}: no such depth file or folder")
-
-
-def _read_depth(path: Path, scale: float) -> np.ndarray:
-    import cv2
-
-    from calibkit.localize import depth_from_uint16
-
-    if path.suffix.lower() == ".npy":
-        d = np.load(path)
-        if d.dtype.kind != "f":
-            raise InputError(f"{path}: .npy depth must be float metres, got {d.dtype}")
-        d = d.astype(np.float32)
-        d[~(d > 0)] = np.nan
-        return d
-    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if raw is None:
-        raise InputError(f"{path}: cannot read depth image")
-    if raw.ndim != 2:
-        raise InputError(
-            f"{path}: depth must be a single-channel image, got {raw.shape[2]} channels"
-        )
-    if raw.dtype == np.uint16:
-        return depth_from_uint16(raw, scale)
-    if raw.dtype == np.float32:
-        d = raw.copy()
-        d[~(d > 0)] = np.nan
-        return d
-    raise InputError(
-        f"{path}: unknown depth unit: {raw.dtype} image (expected uint16 with --depth-scale, or float32 metres)"
-    )
-
-
 @click.command(
     epilog="""\b
 Examples:
@@ -153,10 +110,10 @@ def localize(
     from calibkit.camera import load_camera
     from calibkit.detectors import read_boxes_csv, read_yolo_labels
     from calibkit.io import atomic_write, read_poses_csv, read_yaml
-    from calibkit.localize import estimate
+    from calibkit.localize import depth_files, locate_boxes, read_depth
 
     cam = load_camera(camera_path)
-    depths = _depth_files(depth_spec)
+    depths = depth_files(depth_spec)
     if (boxes_spec is None) == (rgb_spec is None):
         raise InputError(
             "give exactly one of --boxes (detections from a file) or --rgb (run the colour detector)"
@@ -206,7 +163,7 @@ def localize(
     rec_frames = []
     n_ok = 0
     for frame in sorted(boxes):
-        depth = _read_depth(depths[frame], depth_scale)
+        depth = read_depth(depths[frame], depth_scale)
         if depth.shape != (cam.height, cam.width):
             raise InputError(
                 f"{depths[frame]}: depth image is {depth.shape[1]}x{depth.shape[0]}, camera {camera_path} is {cam.width}x{cam.height}"
@@ -217,33 +174,23 @@ def localize(
             if frame not in robot:
                 raise InputError(f"{robot_poses}: no robot pose for frame {frame}")
             T = robot[frame] @ T_ee_cam
+        located = locate_boxes(
+            cam,
+            depth,
+            boxes[frame],
+            method,
+            T_base_cam=T,
+            radius_m=radius_mm / 1000,
+            min_valid_ratio=min_valid,
+        )
         pts_frame = []
-        for k, b in enumerate(boxes[frame]):
-            try:
-                e = estimate(
-                    method,
-                    cam,
-                    depth,
-                    b.as_array(),
-                    radius_m=radius_mm / 1000,
-                    min_valid_ratio=min_valid,
-                )
-                p, status, reason, ratio, truth = (
-                    e.p_cam,
-                    e.status,
-                    e.reason,
-                    e.valid_ratio,
-                    e.truth,
-                )
-            except InputError as exc:  # a box outside the image: a rejected row, not a crash
-                p, status, reason, ratio, truth = np.full(3, np.nan), "rejected", str(exc), 0.0, ""
-            n_ok += status == "ok"
-            pts_frame.append(p if T is None else T[:3, :3] @ p + T[:3, 3])
-            row = [frame, k, b.cls, *(f"{v:.6f}" if np.isfinite(v) else "" for v in p)]
-            if T is not None:
-                pb = T[:3, :3] @ p + T[:3, 3]
-                row += [f"{v:.6f}" if np.isfinite(v) else "" for v in pb]
-            rows.append([*row, f"{ratio:.3f}", truth, status, reason])
+        for r in located:
+            n_ok += r.status == "ok"
+            pts_frame.append(r.p_cam if r.p_base is None else r.p_base)
+            row = [frame, r.box, r.cls, *(f"{v:.6f}" if np.isfinite(v) else "" for v in r.p_cam)]
+            if r.p_base is not None:
+                row += [f"{v:.6f}" if np.isfinite(v) else "" for v in r.p_base]
+            rows.append([*row, f"{r.valid_ratio:.3f}", r.truth, r.status, r.reason])
         rec_frames.append((frame, np.array(pts_frame).reshape(-1, 3), T))
     header = ["frame", "box", "class", "x_cam_m", "y_cam_m", "z_cam_m"]
     if T_base_cam is not None or T_ee_cam is not None:
@@ -268,6 +215,7 @@ def localize(
 Examples:
   calibkit synth scene --out data/scene
   calibkit synth scene --out data/severe --frames 30 --occlusion severe --seed 2
+  calibkit synth scene --out data/eih --eye-in-hand    # + robot_poses.csv, base-frame truth
 """,
 )
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path))
@@ -281,13 +229,18 @@ Examples:
 @click.option(
     "--objects", type=click.IntRange(1, 20), default=4, show_default=True, help="Objects per frame."
 )
+@click.option(
+    "--eye-in-hand",
+    is_flag=True,
+    help="Also write robot poses (robot_poses.csv), the true T_ee_cam and base-frame truth.",
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.pass_obj
-def synth_scene(obj, out_dir, frames, occlusion, objects, seed) -> None:
+def synth_scene(obj, out_dir, frames, occlusion, objects, eye_in_hand, seed) -> None:
     """RGB-D frames of spherical objects behind occluders, with centre and surface truth."""
     from calibkit.io import atomic_dir
     from calibkit.synthetic import SCENE_CAMERA as cam
-    from calibkit.synthetic import make_scene_dataset
+    from calibkit.synthetic import SCENE_T_EE_CAM, make_scene_dataset
 
     with atomic_dir(out_dir) as tmp:
         info = make_scene_dataset(
@@ -297,6 +250,7 @@ def synth_scene(obj, out_dir, frames, occlusion, objects, seed) -> None:
             n_frames=frames,
             occlusion=occlusion,
             n_objects=objects,
+            T_ee_cam=SCENE_T_EE_CAM if eye_in_hand else None,
         )
     click.echo(
         f"wrote {info['frames']} frames with {info['objects']} objects to {out_dir} (truth in truth.csv)"

@@ -29,6 +29,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "Convert camera and pose files between formats.",
     ),
     "demo": ("calibkit.cli.demo", "demo", "Run the end-to-end demo on embedded synthetic data."),
+    "evaluate": (
+        "calibkit.cli.report",
+        "evaluate",
+        "Run localisation on a dataset with ground truth; error report.",
+    ),
     "export": (
         "calibkit.cli.export",
         "export",
@@ -50,6 +55,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "calibkit.cli.intrinsics",
         "intrinsics",
         "Calibrate a camera (Zhang) from target images.",
+    ),
+    "report": (
+        "calibkit.cli.report",
+        "report",
+        "Error statistics and report of a truth/prediction table.",
     ),
     "robot": (
         "calibkit.cli.kinematics",

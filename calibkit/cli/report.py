@@ -1,0 +1,355 @@
+"""``calibkit report`` (a measured error table) and ``calibkit evaluate`` (a harness run)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from calibkit.errors import InputError
+
+_STATS = ("rmse", "mae", "max_abs", "p95_abs", "bias")
+
+
+def parse_limits(spec: str | None, option: str) -> dict[str, float]:
+    """``x=1,y=2,z=4,3d=5`` → {axis: limit mm}."""
+    if not spec:
+        return {}
+    out: dict[str, float] = {}
+    for part in spec.split(","):
+        key, sep, val = part.partition("=")
+        key = key.strip().lower()
+        if not sep or key not in ("x", "y", "z", "3d"):
+            raise InputError(
+                f"{option}: expected axis=limit pairs like x=1,y=2,z=4,3d=5; got {part!r}"
+            )
+        try:
+            v = float(val)
+        except ValueError:
+            raise InputError(f"{option}: {val!r} is not a number (in {part!r})") from None
+        if not v > 0:
+            raise InputError(f"{option}: limits must be positive, got {part!r}")
+        out[key] = v
+    return out
+
+
+def _split(spec: str | None) -> list[str]:
+    return [s.strip() for s in spec.split(",") if s.strip()] if spec else []
+
+
+def _limit_options(f: Any) -> Any:
+    for stat in reversed(("rmse", "mae", "max")):
+        f = click.option(
+            f"--max-{stat}-mm",
+            f"max_{stat}",
+            metavar="AXIS=MM,…",
+            help=f"Fail (exit 3) when a group's {stat.upper() if stat != 'max' else 'max |error|'} exceeds the limit, e.g. x=1,y=2,z=4,3d=5.",
+        )(f)
+    return f
+
+
+def _common_report_options(f: Any) -> Any:
+    f = click.option("--title", default=None, help="Report title.")(f)
+    f = click.option(
+        "--rerun",
+        "rerun_path",
+        type=click.Path(dir_okay=False, path_type=Path),
+        help="Also write a Rerun recording (.rrd) of truth and predictions.",
+    )(f)
+    f = click.option(
+        "--object-size-mm",
+        type=click.FloatRange(min=0, min_open=True),
+        help="Object size (e.g. fruit diameter) for relative errors in %.",
+    )(f)
+    f = click.option(
+        "-o",
+        "--out",
+        "out_dir",
+        required=True,
+        type=click.Path(file_okay=False, path_type=Path),
+        help="Report folder (created; replaced atomically).",
+    )(f)
+    return _limit_options(f)
+
+
+def _write(
+    data: Any,
+    out_dir: Path,
+    *,
+    by: list[str],
+    verdict_by: list[str] | None = None,
+    target_col: str | None,
+    object_size_mm: float | None,
+    limits: dict[str, dict[str, float]],
+    title: str,
+    rerun_path: Path | None,
+) -> dict[str, Any]:
+    from calibkit.io import atomic_dir
+    from calibkit.report import error_report
+
+    if rerun_path is not None and rerun_path.suffix != ".rrd":
+        raise InputError(f"{rerun_path}: Rerun recordings end in .rrd")
+    with atomic_dir(out_dir) as tmp:
+        summary = error_report(
+            data,
+            tmp,
+            by=by,
+            verdict_by=verdict_by,
+            object_size_mm=object_size_mm,
+            limits_mm=limits,
+            target_col=target_col,
+            title=title,
+            command="calibkit " + " ".join(sys.argv[1:]),
+            rerun_path=rerun_path,
+        )
+    return summary
+
+
+def _print_summary(summary: dict[str, Any], by: list[str], out_dir: Path) -> None:
+    t = summary["table"]
+    if by:
+        import numpy as np
+
+        t = (
+            t[
+                np.all([t[c].astype(str) != "all" for c in by[:1]], axis=0)
+                & np.all([t[c].astype(str) == "all" for c in by[1:]], axis=0)
+            ]
+            if len(by) > 1
+            else t[t[by[0]].astype(str) != "all"]
+        )
+    head = (
+        f"{'group':<24} {'n':>6} "
+        + " ".join(f"{'RMSE ' + a:>9}" for a in ("x", "y", "z", "3D"))
+        + f" {'MAE 3D':>9}  (mm)"
+    )
+    click.echo(head)
+    keys = by[:1]
+    for key, g in t.groupby(keys, sort=False) if keys else [("all", t)]:
+        r = {row["axis"]: row for _, row in g.iterrows()}
+        name = str(key[0] if isinstance(key, tuple) else key)
+        click.echo(
+            f"{name:<24} {int(r['x']['n']):>6} "
+            + " ".join(f"{r[a]['rmse_mm']:>9.3f}" for a in ("x", "y", "z", "3d"))
+            + f" {r['3d']['mae_mm']:>9.3f}"
+        )
+    if summary["checks"]:
+        bad = [c for c in summary["checks"] if not c.passed]
+        if bad:
+            for c in bad[:10]:
+                click.echo(
+                    f"FAIL {c.group} {c.axis} {c.statistic} {1000 * c.value:.3f} mm > {1000 * c.limit:g} mm"
+                )
+            click.echo(f"verdict: FAIL ({len(bad)} of {len(summary['checks'])} checks)")
+        else:
+            click.echo(f"verdict: PASS ({len(summary['checks'])} checks)")
+    click.echo(f"report: {out_dir / 'report.html'}")
+
+
+def _limits(
+    max_rmse: str | None, max_mae: str | None, max_max: str | None
+) -> dict[str, dict[str, float]]:
+    out = {}
+    for stat, spec, opt in (
+        ("rmse", max_rmse, "--max-rmse-mm"),
+        ("mae", max_mae, "--max-mae-mm"),
+        ("max_abs", max_max, "--max-max-mm"),
+    ):
+        lim = parse_limits(spec, opt)
+        if lim:
+            out[stat] = lim
+    return out
+
+
+@click.command(
+    epilog="""\b
+Examples:
+  calibkit report errors.csv -o reports/field_trial          # true_x..z, pred_x..z in mm
+  calibkit report trial.csv -o reports/t --group-by occlusion,method --object-size-mm 75
+  calibkit report t.csv -o r --truth-cols gt_x,gt_y,gt_z --pred-cols x,y,z --unit m
+  calibkit report t.csv -o r --target-col target_id             # 5 trials per target
+  calibkit report t.csv -o r --max-rmse-mm x=1,y=2,z=4          # exit 3 when a limit is exceeded
+"""
+)
+@click.argument("table", type=click.Path(path_type=Path))
+@_common_report_options
+@click.option(
+    "--unit",
+    type=click.Choice(["mm", "m", "cm"]),
+    default=None,
+    help="Length unit of columns without one in their name  [default: mm].",
+)
+@click.option("--truth-cols", metavar="X,Y,Z", help="Truth columns (default true_x,true_y,true_z).")
+@click.option(
+    "--pred-cols", metavar="X,Y,Z", help="Prediction columns (default pred_x,pred_y,pred_z)."
+)
+@click.option("--group-by", metavar="COL,…", help="Group the statistics by these columns.")
+@click.option(
+    "--target-col", help="Column naming the target of repeated trials (accuracy vs repeatability)."
+)
+@click.pass_obj
+def report(
+    obj,
+    table,
+    out_dir,
+    object_size_mm,
+    rerun_path,
+    title,
+    max_rmse,
+    max_mae,
+    max_max,
+    unit,
+    truth_cols,
+    pred_cols,
+    group_by,
+    target_col,
+) -> None:
+    """Error statistics and a report (Markdown, HTML, CSV, plots) of a table of true
+    and predicted 3D points. Rows with empty or NaN cells are excluded and counted."""
+    from calibkit.evaluate import read_error_table
+
+    tc, pc = _split(truth_cols) or None, _split(pred_cols) or None
+    data = read_error_table(table, unit=unit, truth_cols=tc, pred_cols=pc)
+    by = _split(group_by)
+    limits = _limits(max_rmse, max_mae, max_max)
+    for note in data.notes:
+        obj.info(f"calibkit: note: {note}")
+    summary = _write(
+        data,
+        out_dir,
+        by=by,
+        target_col=target_col,
+        object_size_mm=object_size_mm,
+        limits=limits,
+        title=title or f"Localisation errors: {table.name}",
+        rerun_path=rerun_path,
+    )
+    _print_summary(summary, by, out_dir)
+    if not summary["passed"]:
+        raise click.exceptions.Exit(3)
+
+
+@click.command(
+    epilog="""\b
+Examples:
+  calibkit synth scene --out data/scene --frames 24
+  calibkit evaluate data/scene -o reports/scene                      # every estimator side by side
+  calibkit evaluate data/scene --method sphere,weighted_centroid -o reports/s --detector color
+  calibkit evaluate data/scene_eih --camera camera.yaml --handeye handeye.yaml -o reports/base
+  calibkit evaluate data/scene --method sphere --max-rmse-mm 3d=10 -o reports/ci   # exit 3 on failure
+"""
+)
+@click.argument("dataset", type=click.Path(path_type=Path))
+@_common_report_options
+@click.option(
+    "--method",
+    "methods",
+    default="center,median,roi_median,weighted_centroid,sphere",
+    show_default=True,
+    help="Estimators to compare (comma-separated).",
+)
+@click.option(
+    "--camera",
+    "camera_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Camera model to localise with (default: the dataset's camera.yaml).",
+)
+@click.option(
+    "--handeye",
+    "handeye_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Eye-in-hand result: compare in the base frame via the dataset's robot_poses.csv.",
+)
+@click.option(
+    "--detector",
+    type=click.Choice(["labels", "color"]),
+    default="labels",
+    show_default=True,
+    help="Boxes from the dataset's YOLO labels, or the built-in colour detector on rgb/.",
+)
+@click.option(
+    "--truth",
+    type=click.Choice(["centre", "surface", "own"]),
+    default="centre",
+    show_default=True,
+    help="Compare with the object centre, the visible surface point, or the truth each estimator claims.",
+)
+@click.option(
+    "--radius-mm", type=float, default=37.5, show_default=True, help="Object radius prior (sphere)."
+)
+@click.pass_obj
+def evaluate(
+    obj,
+    dataset,
+    out_dir,
+    object_size_mm,
+    rerun_path,
+    title,
+    max_rmse,
+    max_mae,
+    max_max,
+    methods,
+    camera_path,
+    handeye_path,
+    detector,
+    truth,
+    radius_mm,
+) -> None:
+    """Run detector + localisation (+ the frame chain) on a dataset with ground truth,
+    several estimators side by side, and write the error report grouped by method and
+    occlusion level."""
+    import numpy as np
+
+    from calibkit.camera import load_camera
+    from calibkit.evaluate import evaluate_dataset
+    from calibkit.io import read_yaml
+
+    cam = load_camera(camera_path) if camera_path is not None else None
+    T_ee_cam = None
+    if handeye_path is not None:
+        doc = read_yaml(handeye_path)
+        if not isinstance(doc, dict) or doc.get("kind") != "handeye":
+            raise InputError(f"{handeye_path}: not a calibkit hand-eye result (kind: handeye)")
+        if doc.get("setup") != "eye-in-hand":
+            raise InputError(
+                f"{handeye_path}: evaluate takes an eye-in-hand result (the scene datasets are eye-in-hand)"
+            )
+        T_ee_cam = np.array(doc["T_ee_cam"]["matrix"], float)
+    ms = _split(methods)
+    if not ms:
+        raise InputError("--method: give at least one estimator")
+    bar = obj.progress(None, "evaluate")
+
+    def progress(i: int, n: int) -> None:
+        bar.total = n
+        bar.n = i
+        bar.refresh()
+
+    data = evaluate_dataset(
+        dataset,
+        ms,
+        camera=cam,
+        T_ee_cam=T_ee_cam,
+        detector=detector,
+        truth=truth,
+        radius_m=radius_mm / 1000,
+        progress=progress,
+    )
+    bar.close()
+    by = ["method", "occlusion"]
+    summary = _write(
+        data,
+        out_dir,
+        by=by,
+        verdict_by=["method"],
+        target_col=None,
+        object_size_mm=object_size_mm,
+        limits=_limits(max_rmse, max_mae, max_max),
+        title=title or f"Localisation harness: {dataset.name}",
+        rerun_path=rerun_path,
+    )
+    _print_summary(summary, by, out_dir)
+    if not summary["passed"]:
+        raise click.exceptions.Exit(3)
