@@ -1,13 +1,23 @@
-"""Stages of ``calibkit demo``: each runs on synthetic data and returns a summary line."""
+"""Stages of ``calibkit demo``: each runs on synthetic data and returns a summary line.
+
+Stages share ``ctx`` (a dict): the intrinsics stage leaves the calibrated camera and its
+truth there, the hand-eye stage the estimated ``T_ee_cam`` and its truth, so that the
+localisation stage runs through the *calibrated* chain and its error in the robot base
+frame includes every calibration error before it.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+#: Estimators compared in the demo's localisation stage.
+DEMO_METHODS = ("center", "median", "weighted_centroid", "sphere")
 
-def stage_camera(*, out_dir: Path, seed: int) -> str:
+
+def stage_camera(*, out_dir: Path, seed: int, ctx: dict[str, Any]) -> str:
     """Project random points through a distorted camera, lift them back with their
     depth, and report the worst 3D error; writes the camera to ``camera.yaml``."""
     from calibkit.camera import CameraModel, save_camera
@@ -32,7 +42,7 @@ def stage_camera(*, out_dir: Path, seed: int) -> str:
     return f"{n} points, worst round-trip error {err * 1e3:.2e} mm (camera.yaml written)"
 
 
-def stage_kinematics(*, out_dir: Path, seed: int) -> str:
+def stage_kinematics(*, out_dir: Path, seed: int, ctx: dict[str, Any]) -> str:
     """Forward kinematics of the shipped RM65-B table through pinocchio: the zero pose
     against its published height, and the table against its standard-DH twin."""
     from calibkit.kinematics import Robot, load_robot
@@ -49,7 +59,7 @@ def stage_kinematics(*, out_dir: Path, seed: int) -> str:
     )
 
 
-def stage_intrinsics(*, out_dir: Path, seed: int) -> str:
+def stage_intrinsics(*, out_dir: Path, seed: int, ctx: dict[str, Any]) -> str:
     """Render 14 checkerboard views through a known 640x480 camera, calibrate from the
     images, and compare with the truth (error in units of the reported 1σ)."""
     from calibkit.camera import CameraModel, save_camera
@@ -89,6 +99,12 @@ def stage_intrinsics(*, out_dir: Path, seed: int) -> str:
         k: (getattr(res.camera, k) - getattr(truth_cam, k)) / res.std[k]
         for k in ("fx", "fy", "cx", "cy")
     }
+    ctx["camera_truth"] = truth_cam
+    ctx["camera"] = res.camera
+    ctx["intrinsics"] = {
+        k: (getattr(res.camera, k) - getattr(truth_cam, k), res.std[k])
+        for k in ("fx", "fy", "cx", "cy")
+    } | {"rms_px": res.rms_px}
     worst = max(errs, key=lambda k: abs(errs[k]))
     return (
         f"{len(res.per_view)} views, RMS {res.rms_px:.3f} px; fx error {res.camera.fx - truth_cam.fx:+.2f} px "
@@ -96,7 +112,7 @@ def stage_intrinsics(*, out_dir: Path, seed: int) -> str:
     )
 
 
-def stage_handeye(*, out_dir: Path, seed: int) -> str:
+def stage_handeye(*, out_dir: Path, seed: int, ctx: dict[str, Any]) -> str:
     """15 eye-in-hand stations with noisy board poses and two corrupted robot poses:
     solve, exclude the bad stations, compare T_ee_cam with the truth."""
     from calibkit.geometry import make_transform, matrix_from_rotvec, transform_distance
@@ -123,6 +139,13 @@ def stage_handeye(*, out_dir: Path, seed: int) -> str:
     res = calibrate_handeye(st, setup="eye-in-hand")
     write_yaml(out_dir / "handeye.yaml", res.to_dict())
     mm, deg = transform_distance(res.X, truth["X"])
+    ctx["T_ee_cam"] = res.X
+    ctx["T_ee_cam_truth"] = truth["X"]
+    ctx["handeye"] = {
+        "mm": float(mm),
+        "deg": float(deg),
+        "excluded": [e["id"] for e in res.excluded],
+    }
     loo = res.verification["position_mm"]["median"]
     return (
         f"T_ee_cam error {float(mm):.2f} mm / {float(deg):.3f} deg (1σ {np.linalg.norm(res.std_translation_mm or [0]):.2f} mm); "
@@ -130,23 +153,90 @@ def stage_handeye(*, out_dir: Path, seed: int) -> str:
     )
 
 
-def stage_localize(*, out_dir: Path, seed: int) -> str:
-    """RGB-D frames of occluded spheres: locate each box with the weighted centroid and with
-    calibkit's sphere-fit estimator; RMSE against the true centres."""
-    from calibkit.localize import estimate
-    from calibkit.synthetic import SCENE_CAMERA as cam
-    from calibkit.synthetic import render_scene_frame
+def stage_localize(*, out_dir: Path, seed: int, ctx: dict[str, Any]) -> str:
+    """An eye-in-hand RGB-D dataset of occluded spheres rendered through the *true*
+    camera and mount; every object located through the *calibrated* camera and hand-eye
+    with each estimator of :data:`DEMO_METHODS`, compared in the base frame."""
+    from calibkit.evaluate import evaluate_dataset
+    from calibkit.io import atomic_dir
+    from calibkit.synthetic import SCENE_CAMERA, SCENE_T_EE_CAM, make_scene_dataset
 
-    rng = np.random.default_rng(seed)
-    err: dict[str, list[float]] = {"weighted_centroid": [], "sphere": []}
-    for level in ("slight", "moderate", "severe") * 3:
-        fr = render_scene_frame(cam, rng, occlusion=level)
-        for b, c in zip(fr["boxes"], fr["centres_cam"], strict=True):
-            if not np.all(np.isfinite(b)):
-                continue
-            for m in err:
-                e = estimate(m, cam, fr["depth_m"], b, radius_m=0.0375)
-                if e.status == "ok":
-                    err[m].append(float(np.linalg.norm(e.p_cam - c)))
-    rmse = {m: 1000 * float(np.sqrt(np.mean(np.square(v)))) for m, v in err.items()}
-    return f"occluded fruit, RMSE vs centres: weighted_centroid {rmse['weighted_centroid']:.1f} mm, sphere {rmse['sphere']:.1f} mm ({len(err['sphere'])} objects)"
+    # Without the calibration stages (library use), the scene's own camera and mount.
+    cam_true = ctx.get("camera_truth", SCENE_CAMERA)
+    X_true = ctx.get("T_ee_cam_truth", SCENE_T_EE_CAM)
+    data_dir = out_dir / "scene_data"
+    with atomic_dir(data_dir) as tmp:
+        info = make_scene_dataset(
+            tmp, cam_true, np.random.default_rng(seed + 7), n_frames=16, T_ee_cam=X_true
+        )
+    cam = ctx.get("camera", cam_true)
+    X = ctx.get("T_ee_cam", X_true)
+    data = evaluate_dataset(data_dir, DEMO_METHODS, camera=cam, T_ee_cam=X)
+    ideal = evaluate_dataset(data_dir, ["sphere"], camera=cam_true, T_ee_cam=X_true)
+    ctx["errors"] = data
+    e = (
+        ideal.df[["pred_x", "pred_y", "pred_z"]].to_numpy()
+        - ideal.df[["true_x", "true_y", "true_z"]].to_numpy()
+    )
+    ctx["ideal_sphere_rmse_mm"] = 1000 * float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+    n = int((data.df["method"] == "sphere").sum())
+    return (
+        f"{info['frames']} frames, {info['objects']} objects behind occluders; "
+        f"{n} located by the sphere fit (base frame, through the calibrated camera and hand-eye)"
+    )
+
+
+def stage_report(*, out_dir: Path, seed: int, ctx: dict[str, Any]) -> str:
+    """The error report of the localisation stage: per method and occlusion level."""
+    from calibkit.io import atomic_dir
+    from calibkit.report import error_report
+
+    data = ctx["errors"]
+    with atomic_dir(out_dir / "report") as tmp:
+        summary = error_report(
+            data,
+            tmp,
+            by=["method", "occlusion"],
+            object_size_mm=75.0,
+            title="calibkit demo: localisation of occluded fruit in the robot base frame",
+            command="calibkit demo",
+            seed=seed,
+        )
+    t = summary["table"]
+    ctx["metrics"] = t[(t["occlusion"].astype(str) == "all") & (t["method"].astype(str) != "all")]
+    ctx["report"] = out_dir / "report" / "report.html"
+    return f"{len(t)} metric rows, 4 plots; {ctx['report']}"
+
+
+def summary_lines(ctx: dict[str, Any]) -> list[str]:
+    """The closing summary table: calibration errors vs truth, localisation RMSE per axis."""
+    out = []
+    if "intrinsics" in ctx:
+        i = ctx["intrinsics"]
+        out.append(
+            "  intrinsics   "
+            + "  ".join(
+                f"{k} {i[k][0]:+.2f} px (1σ {i[k][1]:.2f})" for k in ("fx", "fy", "cx", "cy")
+            )
+            + f"  RMS {i['rms_px']:.3f} px"
+        )
+    if "handeye" in ctx:
+        h = ctx["handeye"]
+        out.append(
+            f"  hand-eye     T_ee_cam {h['mm']:.2f} mm / {h['deg']:.3f} deg off the truth; excluded {', '.join(h['excluded']) or 'none'}"
+        )
+    if "metrics" in ctx:
+        t = ctx["metrics"]
+        out.append("  localisation RMSE vs true centres, base frame [mm]:")
+        out.append(f"    {'method':<18} {'n':>4} {'x':>7} {'y':>7} {'z':>7} {'3D':>7}")
+        for m, g in t.groupby("method", sort=False, observed=True):
+            r = {row["axis"]: row for _, row in g.iterrows()}
+            out.append(
+                f"    {m!s:<18} {int(r['x']['n']):>4} "
+                + " ".join(f"{r[a]['rmse_mm']:>7.2f}" for a in ("x", "y", "z", "3d"))
+            )
+        if "ideal_sphere_rmse_mm" in ctx:
+            out.append(
+                f"    (sphere with the true camera and hand-eye: 3D RMSE {ctx['ideal_sphere_rmse_mm']:.2f} mm — the rest is calibration error)"
+            )
+    return out

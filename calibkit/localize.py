@@ -201,6 +201,11 @@ def est_weighted_centroid(
     )
 
 
+#: Weight of the curvature evidence (plane-fit residual / sphere-fit residual) in the
+#: choice between surfaces of :func:`est_sphere`.
+CURVATURE_WEIGHT = 1.0
+
+
 def est_sphere(
     camera: CameraModel,
     depth: np.ndarray,
@@ -236,17 +241,23 @@ def est_sphere(
             ratio,
             "centre",
         )
+    # Surfaces = 4-connected regions without depth jumps. Jumps are found on the 3x3
+    # median of the depth (edges kept, noise σ about halved), so that noisy neighbours
+    # along a fruit/leaf boundary only 2 cm apart do not bridge the two surfaces:
+    # neighbours differing by more than `gap` (default max(6 mm, 2√2 σ of the raw depth
+    # noise)) are boundaries.
+    import cv2
     from scipy import ndimage
 
-    # Surfaces = 4-connected regions without depth jumps: neighbours differing by more than
-    # `gap` (default max(6 mm, 4√2 σ of the depth noise)) are boundaries.
-    dz_u = np.abs(np.diff(d, axis=1))
-    dz_v = np.abs(np.diff(d, axis=0))
+    ds = cv2.medianBlur(np.where(ok, d, 0.0).astype(np.float32), 3)
+    ds[~ok] = np.nan
+    dz_u = np.abs(np.diff(ds, axis=1))
+    dz_v = np.abs(np.diff(ds, axis=0))
     # Depth noise from second differences (they cancel the surface slope): var = 6 σ².
     d2 = np.abs(d[:, :-2] - 2 * d[:, 1:-1] + d[:, 2:])
     d2 = d2[np.isfinite(d2)]
     sigma_z = 1.4826 * float(np.median(d2)) / np.sqrt(6) if d2.size else 0.003
-    gap = gap_m if gap_m is not None else max(0.006, 4 * np.sqrt(2) * sigma_z)
+    gap = gap_m if gap_m is not None else max(0.006, 2 * np.sqrt(2) * sigma_z)
     jump = np.zeros(d.shape, dtype=bool)
     ju = ~(dz_u <= gap)  # NaN neighbours count as jumps
     jv = ~(dz_v <= gap)
@@ -309,11 +320,17 @@ def est_sphere(
         span_u = (u[m].max() - u[m].min() + 1) / W
         span_v = (v[m].max() - v[m].min() + 1) / H
         coverage = float(np.clip(span_u * span_v, 1e-3, 1.0))
+        # Curvature evidence: a leaf or a box side is flat, so a plane fits it about as
+        # well as the sphere does; fruit is curved and a plane leaves a large residual.
+        Q = P[::step] - P[::step].mean(axis=0)
+        plane_rms = float(np.linalg.svd(Q, compute_uv=False)[-1]) / np.sqrt(len(Q))
+        curved = float(np.clip(plane_rms / max(noise, 1e-5), 1.0, 20.0))
         cost = (
             np.log(noise)
             + 0.5 * ((r - radius_m) / s_r) ** 2
             - 0.1 * np.log(len(P))
             - 2.0 * np.log(coverage)
+            - CURVATURE_WEIGHT * np.log(curved)
         )
         if best is None or cost < best[0]:
             best = (float(cost), c, r, noise, len(P))

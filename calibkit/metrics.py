@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from calibkit._blas import single_threaded_blas
+
 if TYPE_CHECKING:
     import pandas as pd
 
@@ -85,6 +87,7 @@ def error_statistics(e: npt.ArrayLike, *, object_size: float | None = None) -> d
     return out
 
 
+@single_threaded_blas
 def bootstrap_ci(
     E: npt.ArrayLike,
     *,
@@ -105,14 +108,18 @@ def bootstrap_ci(
     rng = rng if rng is not None else np.random.default_rng(0)
     if n < 2:
         return {s: np.full((k, 2), np.nan) for s in _BOOT_STATS}
-    vals = {s: np.empty((n_boot, k)) for s in _BOOT_STATS}
-    step = max(1, chunk_elems // (n * k))
+    # Each resample is a vector of counts (how often each row was drawn); its means of
+    # e, e² and |e| are then one matrix product with the (n, 3k) feature matrix.
+    F = np.hstack([E, E * E, np.abs(E)])
+    S = np.empty((n_boot, 3 * k))
+    step = max(1, chunk_elems // n)
     for b0 in range(0, n_boot, step):
         b1 = min(n_boot, b0 + step)
-        S = E[rng.integers(0, n, size=(b1 - b0, n))]  # (chunk, n, k)
-        vals["rmse"][b0:b1] = np.sqrt(np.mean(S * S, axis=1))
-        vals["mae"][b0:b1] = np.mean(np.abs(S), axis=1)
-        vals["bias"][b0:b1] = np.mean(S, axis=1)
+        c = b1 - b0
+        idx = rng.integers(0, n, size=(c, n)) + (np.arange(c) * n)[:, None]
+        W = np.bincount(idx.ravel(), minlength=c * n).reshape(c, n).astype(float)
+        S[b0:b1] = (W @ F) / n
+    vals = {"bias": S[:, :k], "rmse": np.sqrt(S[:, k : 2 * k]), "mae": S[:, 2 * k :]}
     q = [50 * (1 - level), 50 * (1 + level)]
     return {s: np.percentile(v, q, axis=0).T for s, v in vals.items()}
 

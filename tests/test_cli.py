@@ -166,5 +166,12 @@ def test_console_script_exit_code(tmp_path):
 def test_demo_runs(tmp_path):
     code, out, err = run_cli("--quiet", "demo", "-o", str(tmp_path / "demo"))
     assert code == 0, err
-    assert "[done] camera model" in out
+    assert "[done] camera model" in out and "[missing]" not in out
     assert (tmp_path / "demo" / "camera.yaml").is_file()
+    # the summary table: calibration errors and localisation RMSE per method, then the report
+    assert "intrinsics   fx" in out and "hand-eye     T_ee_cam" in out
+    rows = {ln.split()[0]: ln.split() for ln in out.splitlines() if ln.startswith("    ")}
+    sphere_3d, wc_3d = float(rows["sphere"][-1]), float(rows["weighted_centroid"][-1])
+    assert sphere_3d < 8.0 and sphere_3d < 0.3 * wc_3d  # through the calibrated chain, mm
+    report = tmp_path / "demo" / "report" / "report.html"
+    assert f"report: {report}" in out and report.stat().st_size > 100_000

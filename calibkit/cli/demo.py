@@ -14,8 +14,8 @@ STAGES: list[tuple[str, str | None]] = [
     ("intrinsics (Zhang calibration from rendered boards)", "calibkit.demo:stage_intrinsics"),
     ("kinematics (forward kinematics from a DH table)", "calibkit.demo:stage_kinematics"),
     ("hand-eye calibration (eye-in-hand, two corrupted stations)", "calibkit.demo:stage_handeye"),
-    ("localisation of occluded objects", "calibkit.demo:stage_localize"),
-    ("error report", None),
+    ("localisation of occluded objects (base frame)", "calibkit.demo:stage_localize"),
+    ("error report", "calibkit.demo:stage_report"),
 ]
 
 
@@ -43,9 +43,12 @@ def demo(obj, out_dir: str, seed: int) -> None:
     import importlib
     from pathlib import Path
 
+    from calibkit.demo import summary_lines
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     missing = []
+    ctx: dict = {}
     click.echo("calibkit demo (synthetic data, known ground truth)")
     for name, target in STAGES:
         if target is None:
@@ -53,8 +56,13 @@ def demo(obj, out_dir: str, seed: int) -> None:
             continue
         module, fn = target.split(":")
         obj.info(f"running: {name}")
-        result = getattr(importlib.import_module(module), fn)(out_dir=out, seed=seed)
+        result = getattr(importlib.import_module(module), fn)(out_dir=out, seed=seed, ctx=ctx)
         click.echo(f"  [done] {name}: {result}")
     for name in missing:
         click.echo(f"  [missing] {name}: not implemented in this version")
+    click.echo("summary (errors against the synthetic ground truth)")
+    for line in summary_lines(ctx):
+        click.echo(line)
     click.echo(f"outputs in {out}")
+    if "report" in ctx:
+        click.echo(f"report: {ctx['report']}")
