@@ -953,3 +953,109 @@ def error_report(
         )
     rep.write(folder)
     return {"table": table, "checks": checks, "passed": passed, "settings": settings}
+
+
+# --------------------------------------------------------------------------- fusion
+
+
+def fusion_report(
+    df: Any, folder: Path, *, stages: Any = None, frame: str = "base", command: str = ""
+) -> None:
+    """Report of a ``calibkit fuse`` run: per-stage errors (when the truth is known), the
+    status counts, position over time per stage and the IMU motion weights.
+
+    Files: ``report.md``, ``report.html``, ``positions.png``, ``weights.png``,
+    ``stages.csv`` (with the truth).
+    """
+    from calibkit.io import atomic_path
+
+    plt = _plt()
+    rep = Report("calibkit fusion report")
+    if command:
+        rep.text(f"Command: `{command}`")
+    rep.heading("Stream")
+    n_tracks = int(df["track"].max()) + 1 if (df["track"] >= 0).any() else 0
+    t = df["t_s"].to_numpy()
+    rep.text(
+        f"- {len(df)} points over {t.max() - t.min():.2f} s, {n_tracks} track(s), points in the **{frame}** frame\n"
+        f"- window {int(df['window_len'].min()) if len(df) else 0}–{int(df['window_len'].max()) if len(df) else 0} frames"
+        + (
+            f"; median motion intensity δ {np.nanmedian(df['delta']):.2f}"
+            if np.isfinite(df["delta"]).any()
+            else ""
+        )
+    )
+    counts = df["status"].value_counts()
+    rep.table(["status", "rows"], [(k, int(v)) for k, v in counts.items()])
+    if "kf_status" in df.columns:
+        kc = df["kf_status"].value_counts()
+        rep.text("Kalman filter per row: " + ", ".join(f"{k} {int(v)}" for k, v in kc.items() if k))
+    if stages is not None:
+        rep.heading("Error per stage (3D, mm)")
+        rep.table(
+            ["stage", "n", "MAE", "STD", "RMSE", "max", "RMSE x", "RMSE y", "RMSE z"],
+            [
+                (
+                    r["stage"],
+                    int(r["n"]),
+                    r["mae_mm"],
+                    r["std_mm"],
+                    r["rmse_mm"],
+                    r["max_mm"],
+                    r["rmse_x_mm"],
+                    r["rmse_y_mm"],
+                    r["rmse_z_mm"],
+                )
+                for _, r in stages.iterrows()
+            ],
+            decimals=2,
+        )
+        with atomic_path(folder / "stages.csv") as tmp:
+            stages.to_csv(tmp, index=False, float_format="%.4f")
+    # positions over time (first track)
+    tr0 = df[df["track"] == 0] if n_tracks else df.iloc[:0]
+    if len(tr0):
+        fig, axes = plt.subplots(3, 1, figsize=(11, 7.5), dpi=110, sharex=True)
+        tt = tr0["t_s"].to_numpy()
+        for ax, a in zip(axes, "xyz", strict=True):
+            ref = np.nanmedian(tr0[f"raw_{a}_m"])
+            for pre, lbl, kw in (
+                ("raw", "raw (robot pose)", {"color": "#bbbbbb", "lw": 0.8}),
+                ("comp", "IMU-compensated", {"color": "#6b9bd1", "lw": 0.8}),
+                ("win", "IMU-weighted window", {"color": "#d62728", "lw": 1.3}),
+                ("kf", "+ Kalman", {"color": "k", "lw": 1.5}),
+            ):
+                col = f"{pre}_{a}_m"
+                if col in tr0.columns:
+                    ax.plot(tt, 1000 * (tr0[col].to_numpy() - ref), label=lbl, **kw)
+            ax.set_ylabel(f"{a} − {1000 * ref:.1f} [mm]")
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=8, ncol=4, loc="upper right")
+        axes[0].set_title(
+            "Track 0: position over time per stage (offset by the median raw position)"
+        )
+        axes[-1].set_xlabel("time [s]")
+        fig.tight_layout()
+        _save(fig, folder / "positions.png", atomic_path)
+        rep.heading("Plots")
+        rep.figure(
+            "positions.png",
+            "Position of track 0 over time: raw per-frame points scatter with the vibration; the window and the filter hold still",
+        )
+    if np.isfinite(df["delta"]).any():
+        fig, ax = plt.subplots(figsize=(11, 3.2), dpi=110)
+        ax.plot(t, df["delta"], color="#ff7f0e", lw=0.8, label="motion intensity δ")
+        ax.set_ylabel("δ")
+        ax2 = ax.twinx()
+        ax2.plot(t, df["alpha"], color="#2ca02c", lw=0.8, label="weight α = exp(−λδ)")
+        ax2.set_ylabel("α")
+        ax2.set_ylim(0, 1.05)
+        ax.set_xlabel("time [s]")
+        ax.set_title("IMU motion intensity and frame weights")
+        fig.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.07, 0.88))
+        fig.tight_layout()
+        _save(fig, folder / "weights.png", atomic_path)
+        rep.figure(
+            "weights.png", "Bursts of vibration raise δ and push the frames' weights towards 0"
+        )
+    rep.write(folder)

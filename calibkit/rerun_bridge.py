@@ -141,3 +141,33 @@ def record_errors(
             )
         rec.flush()
         del rec
+
+
+def record_fusion(path: str | os.PathLike[str], df: Any, *, frame: str = "base") -> None:
+    """Record a fused stream on a time line ``t``: raw per-frame points (grey), compensated
+    (blue) and Kalman-filtered (black) positions per track, in metres."""
+    import rerun as rr
+
+    from calibkit.io import atomic_path
+
+    p = Path(path)
+    with atomic_path(p) as tmp:
+        rec = rr.RecordingStream("calibkit_fuse")
+        rec.save(str(tmp))
+        rec.log(frame, rr.Transform3D(), rr.TransformAxes3D(0.1), static=True)
+        cols = [
+            ("raw", (150, 150, 150), 0.002),
+            ("comp", (70, 120, 200), 0.002),
+            ("kf", (0, 0, 0), 0.004),
+        ]
+        for t, g in df.groupby("t_s", sort=True):
+            rec.set_time("t", duration=float(t))
+            for name, c, r in cols:
+                xs = [f"{name}_{a}_m" for a in "xyz"]
+                if not all(x in g.columns for x in xs):
+                    continue
+                P = g[xs].to_numpy(float)
+                good = np.isfinite(P).all(axis=1)
+                rec.log(f"{frame}/{name}", rr.Points3D(P[good], colors=c, radii=r))
+        rec.flush()
+        del rec

@@ -216,6 +216,8 @@ Examples:
   calibkit synth scene --out data/scene
   calibkit synth scene --out data/severe --frames 30 --occlusion severe --seed 2
   calibkit synth scene --out data/eih --eye-in-hand    # + robot_poses.csv, base-frame truth
+  calibkit synth scene --out data/vib --vibration severe --duration 5    # RGB-D stream + imu.csv
+  calibkit synth scene --out data/long --vibration moderate --duration 600 --points-only
 """,
 )
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path))
@@ -234,10 +236,86 @@ Examples:
     is_flag=True,
     help="Also write robot poses (robot_poses.csv), the true T_ee_cam and base-frame truth.",
 )
+@click.option(
+    "--vibration",
+    type=click.Choice(["slight", "moderate", "severe"]),
+    help="A stream instead: static fruit seen from a vibrating eye-in-hand camera at --fps, with a --imu-hz IMU (imu.csv).",
+)
+@click.option(
+    "--duration",
+    type=click.FloatRange(min=0, min_open=True),
+    default=10.0,
+    show_default=True,
+    help="Stream length, s (--vibration).",
+)
+@click.option(
+    "--fps",
+    type=click.FloatRange(min=0, min_open=True),
+    default=30.0,
+    show_default=True,
+    help="Frame rate (--vibration).",
+)
+@click.option(
+    "--imu-hz",
+    type=click.FloatRange(min=0, min_open=True),
+    default=200.0,
+    show_default=True,
+    help="IMU rate (--vibration).",
+)
+@click.option(
+    "--imu-clock-offset",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="IMU timestamps = true time − this, s (--vibration).",
+)
+@click.option(
+    "--points-only",
+    is_flag=True,
+    help="With --vibration: write points.csv (localisation output) instead of rendering RGB-D frames.",
+)
+@click.option(
+    "--no-attitude",
+    is_flag=True,
+    help="With --vibration: the IMU CSV has no attitude columns (fuse integrates the gyro).",
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.pass_obj
-def synth_scene(obj, out_dir, frames, occlusion, objects, eye_in_hand, seed) -> None:
-    """RGB-D frames of spherical objects behind occluders, with centre and surface truth."""
+def synth_scene(
+    obj,
+    out_dir,
+    frames,
+    occlusion,
+    objects,
+    eye_in_hand,
+    vibration,
+    duration,
+    fps,
+    imu_hz,
+    imu_clock_offset,
+    points_only,
+    no_attitude,
+    seed,
+) -> None:
+    """RGB-D frames of spherical objects behind occluders, with centre and surface truth;
+    or, with --vibration, a stream from a vibrating camera with an IMU."""
+    if vibration is not None:
+        from calibkit.io import atomic_dir
+        from calibkit.synthetic import make_vibration_dataset
+
+        with atomic_dir(out_dir) as tmp:
+            info = make_vibration_dataset(
+                tmp, vibration, np.random.default_rng(seed), duration_s=duration, fps=fps, imu_hz=imu_hz,
+                n_targets=objects, occlusion="slight" if occlusion == "mixed" else occlusion,
+                render=not points_only, attitude=not no_attitude, imu_clock_offset_s=imu_clock_offset,
+            )  # fmt: skip
+        click.echo(
+            f"wrote a {vibration} vibration stream: {info['frames']} frames, {info['targets']} targets, "
+            f"{info['imu_samples']} IMU samples to {out_dir}"
+        )
+        return
+    if points_only or no_attitude:
+        raise InputError("--points-only and --no-attitude apply to --vibration streams")
     from calibkit.io import atomic_dir
     from calibkit.synthetic import SCENE_CAMERA as cam
     from calibkit.synthetic import SCENE_T_EE_CAM, make_scene_dataset

@@ -40,6 +40,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "Export a hand-eye result for ROS 2, URDF or MoveIt.",
     ),
     "fk": ("calibkit.cli.kinematics", "fk", "Forward kinematics: joint values -> T_base_ee."),
+    "fuse": (
+        "calibkit.cli.fuse",
+        "fuse",
+        "Fuse per-frame points with an IMU: compensation, window, Kalman.",
+    ),
     "handeye": (
         "calibkit.cli.handeye",
         "handeye",

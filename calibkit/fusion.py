@@ -1,0 +1,730 @@
+"""Dynamic platforms: IMU attitude compensation, IMU/camera time alignment, an adaptive
+sliding window and a constant-velocity Kalman filter over localised points.
+
+The chain for one frame ``i`` (eye-in-hand; eye-to-hand and camera-only are special cases
+with ``T_base_cam_nominal`` fixed or the identity)::
+
+    p_base_raw(i)  = T_base_cam_nominal(i) · p_cam(i)                   (robot pose only)
+    R_world_cam(i) = R_world_imu(t_i) · R_imu_cam                        (IMU attitude)
+    R_world_base   ≈ mean_j R_world_cam(j) · R_base_cam_nominal(j)ᵀ      (centred window)
+    p_base_comp(i) = R_world_baseᵀ · R_world_cam(i) · p_cam(i) + t_base_cam_nominal(i)
+
+The robot reports where the camera *should* be; the IMU on the camera bracket measures
+how the camera is actually turned. The unknown constant ``R_world_base`` (the IMU's yaw
+reference, its mounting) is the chordal mean over a window of ``reference_window_s``
+seconds centred on each frame, which also absorbs slow yaw drift; the jitter itself is
+zero-mean about the nominal pose. Translational jitter is not observable from attitude and
+remains.
+
+Adaptive window: the motion intensity of a frame is
+``δᵢ = max(‖aᵢ‖/θ_a, ‖ωᵢ‖/θ_ω)`` (``a`` = specific force minus gravity, rotated with the
+attitude; both as the RMS over the IMU samples within half a frame period of the frame
+time), the weight ``αᵢ = exp(−λ δᵢ)``, and the fused point the α-weighted mean of the last
+``K`` points of the track. The Kalman filter has a constant-velocity state
+``(x, y, z, vx, vy, vz)`` with white-noise acceleration (spectral density ``q``, m²/s³) and
+isotropic measurement noise ``r`` (m); it takes variable ``dt`` (dropped frames), gates
+measurements by their normalised innovation, and resets after ``reset_after`` frames without
+an accepted measurement (target lost).
+
+Time alignment: IMU time ``t_imu`` is mapped to camera time by ``t_cam = t_imu +
+time_offset_s``; attitudes are interpolated by slerp, rates linearly. Frames whose
+neighbouring IMU samples are more than ``max_gap_s`` apart (``imu_gap``), or that lie outside
+the IMU stream (``outside_imu``), are flagged and not compensated — never extrapolated.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from calibkit.errors import InputError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = [
+    "FusionParams",
+    "ImuStream",
+    "align_imu",
+    "attitude_from_imu",
+    "compensate",
+    "cv_kalman",
+    "fuse_points",
+    "motion_weights",
+    "read_imu_csv",
+    "sliding_window",
+]
+
+GRAVITY_M_S2 = 9.80665
+
+
+@dataclass(frozen=True)
+class ImuStream:
+    """IMU samples on the IMU clock: ``t_s`` (n,) strictly increasing, ``acc`` (n, 3) specific
+    force m/s² and ``gyro`` (n, 3) rad/s in the IMU frame, ``quat_xyzw`` (n, 4) attitude
+    ``R_world_imu`` when the IMU reports one (else None)."""
+
+    t_s: np.ndarray
+    acc: np.ndarray
+    gyro: np.ndarray
+    quat_xyzw: np.ndarray | None = None
+    source: str = ""
+
+
+def _check_monotonic(
+    t: np.ndarray, source: str, what: str, *, strict: bool, lines: Sequence[int] | None = None
+) -> None:
+    d = np.diff(t)
+    bad = np.flatnonzero(d <= 0 if strict else d < 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        where = f"line {lines[i]}" if lines is not None else f"sample {i}"
+        raise InputError(
+            f"{source}: {what} timestamps are not {'strictly increasing' if strict else 'monotonic'} "
+            f"at {where} ({t[i - 1]:.6f} s then {t[i]:.6f} s)"
+        )
+
+
+def read_imu_csv(path: str | os.PathLike[str], *, euler_seq: str = "ZYX") -> ImuStream:
+    """IMU CSV: ``t_s, ax, ay, az`` (m/s²), ``wx, wy, wz`` (rad/s), optional attitude as
+    ``roll_deg, pitch_deg, yaw_deg`` (or ``_rad``; sequence ``euler_seq``, default ZYX:
+    ``R = Rz(yaw) Ry(pitch) Rx(roll)``) or ``qx, qy, qz, qw``."""
+    from calibkit.geometry import matrix_from_euler, quat_xyzw_from_matrix
+    from calibkit.io import read_csv_table
+
+    t = read_csv_table(path)
+    need = ["t_s", "ax", "ay", "az", "wx", "wy", "wz"]
+    missing = [c for c in need if c not in t.header]
+    if missing:
+        raise InputError(
+            f"{t.source}: missing IMU column(s) {', '.join(missing)}; found: {', '.join(t.header)} "
+            "(expected t_s, ax, ay, az in m/s², wx, wy, wz in rad/s)"
+        )
+    if len(t.rows) < 2:
+        raise InputError(f"{t.source}: an IMU stream needs at least 2 samples, got {len(t.rows)}")
+    v = t.floats(need)
+    _check_monotonic(v[:, 0], t.source, "IMU", strict=True, lines=t.lines)
+    q = None
+    if all(c in t.header for c in ("qx", "qy", "qz", "qw")):
+        from calibkit.geometry import check_quaternion_xyzw
+
+        q = np.array(
+            [check_quaternion_xyzw(r, source=t.source) for r in t.floats(["qx", "qy", "qz", "qw"])]
+        )
+    else:
+        for unit in ("deg", "rad"):
+            cols = [f"roll_{unit}", f"pitch_{unit}", f"yaw_{unit}"]
+            if all(c in t.header for c in cols):
+                rpy = t.floats(cols)
+                order = {"Z": 2, "Y": 1, "X": 0}
+                ang = rpy[:, [order[c.upper()] for c in euler_seq]]
+                q = quat_xyzw_from_matrix(matrix_from_euler(ang, euler_seq, degrees=unit == "deg"))
+                break
+    return ImuStream(v[:, 0], v[:, 1:4], v[:, 4:7], q, t.source)
+
+
+def attitude_from_imu(
+    imu: ImuStream, *, gain: float = 0.001, bias_s: float | None = None
+) -> np.ndarray:
+    """Attitude ``R_world_imu`` as quaternions (n, 4) [x, y, z, w] from gyro and accelerometer:
+    a complementary filter — the gyro (bias = mean rate over the first ``bias_s`` seconds,
+    default the whole stream, valid when the platform only vibrates about a pose) integrated
+    per sample with mid-interval rates, roll and pitch pulled towards gravity from the
+    accelerometer by ``gain`` per sample (0.001: a time constant of 5 s at 200 Hz, long
+    against vibration, whose accelerations would otherwise tilt the estimate). Yaw is
+    relative to the first sample; a residual bias is a linear drift, which the centred
+    reference window of :func:`compensate` removes."""
+    t = imu.t_s
+    sel = np.ones(len(t), bool) if bias_s is None else (t - t[0]) <= bias_s
+    bias = np.mean(imu.gyro[sel], axis=0)
+    w = imu.gyro - bias
+    q = np.empty((len(t), 4))
+    # initial roll/pitch from the first accelerometer samples (gravity)
+    f0 = np.mean(imu.acc[: max(1, min(20, len(t)))], axis=0)
+    qw, qx, qy, qz = _quat_from_two(f0 / (np.linalg.norm(f0) + 1e-12))
+    dts = np.diff(t, prepend=t[0])
+    acc = imu.acc
+    wm = np.vstack([w[:1], 0.5 * (w[1:] + w[:-1])])  # mid-interval rates: no half-sample lag
+    for k in range(len(t)):
+        dt = dts[k]
+        wx, wy, wz = wm[k]
+        # integrate: q ⊗ exp(w dt / 2)
+        ang = math.sqrt(wx * wx + wy * wy + wz * wz) * dt
+        if ang > 0:
+            s = math.sin(ang / 2) / (ang / dt)
+            c = math.cos(ang / 2)
+            dx, dy, dz = wx * s, wy * s, wz * s
+            qw, qx, qy, qz = (
+                qw * c - qx * dx - qy * dy - qz * dz,
+                qw * dx + qx * c + qy * dz - qz * dy,
+                qw * dy - qx * dz + qy * c + qz * dx,
+                qw * dz + qx * dy - qy * dx + qz * c,
+            )
+        # gravity correction: measured up direction (body) vs predicted up (body)
+        ax, ay, az = acc[k]
+        na = math.sqrt(ax * ax + ay * ay + az * az)
+        if gain > 0 and abs(na - GRAVITY_M_S2) < 0.3 * GRAVITY_M_S2:
+            ax, ay, az = ax / na, ay / na, az / na
+            # predicted world z axis in the body frame: third row of R(q)
+            ux = 2 * (qx * qz - qw * qy)
+            uy = 2 * (qy * qz + qw * qx)
+            uz = 1 - 2 * (qx * qx + qy * qy)
+            # rotation (body frame) taking the prediction towards the measurement
+            ex, ey, ez = uy * az - uz * ay, uz * ax - ux * az, ux * ay - uy * ax
+            ex, ey, ez = -gain * ex / 2, -gain * ey / 2, -gain * ez / 2
+            qw, qx, qy, qz = (
+                qw - qx * ex - qy * ey - qz * ez,
+                qx + qw * ex + qy * ez - qz * ey,
+                qy + qw * ey - qx * ez + qz * ex,
+                qz + qw * ez + qx * ey - qy * ex,
+            )
+        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
+        q[k] = (qx, qy, qz, qw)
+    return q
+
+
+def _quat_from_two(up_body: np.ndarray) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of the rotation R_world_imu whose world z maps to ``up_body`` in the body."""
+    # R^T e_z = up_body  ->  R maps up_body to e_z
+    a = up_body
+    b = np.array([0.0, 0.0, 1.0])
+    c = np.cross(a, b)
+    d = float(a @ b)
+    if d < -0.999999:
+        return 0.0, 1.0, 0.0, 0.0
+    w = 1.0 + d
+    n = math.sqrt(w * w + float(c @ c))
+    return w / n, c[0] / n, c[1] / n, c[2] / n
+
+
+@dataclass(frozen=True)
+class AlignedImu:
+    """The IMU at the camera frame times: attitude ``R_world_imu`` (n, 3, 3) (NaN when not
+    ``ok``), RMS angular rate (rad/s) and RMS linear acceleration (m/s², gravity removed) over
+    ±half a frame period, and a status per frame."""
+
+    R_world_imu: np.ndarray
+    omega_rms: np.ndarray
+    acc_rms: np.ndarray
+    status: np.ndarray  # "ok" | "imu_gap" | "outside_imu"
+
+
+def align_imu(
+    imu: ImuStream,
+    t_frames: np.ndarray,
+    *,
+    time_offset_s: float = 0.0,
+    max_gap_s: float = 0.05,
+    half_window_s: float | None = None,
+) -> AlignedImu:
+    """Interpolate the IMU to camera times (see the module docstring for the rules)."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    t_imu = imu.t_s + time_offset_s
+    tf = np.asarray(t_frames, float)
+    if tf.size == 0:
+        raise InputError("no frames to align")
+    if tf[-1] < t_imu[0] or tf[0] > t_imu[-1]:
+        raise InputError(
+            f"the camera frames ({tf[0]:.3f}–{tf[-1]:.3f} s) and the IMU stream "
+            f"({t_imu[0]:.3f}–{t_imu[-1]:.3f} s after the {time_offset_s:+.3f} s offset) do not overlap in time"
+        )
+    q = imu.quat_xyzw if imu.quat_xyzw is not None else attitude_from_imu(imu)
+    n = len(tf)
+    status = np.full(n, "ok", dtype=object)
+    inside = (tf >= t_imu[0]) & (tf <= t_imu[-1])
+    status[~inside] = "outside_imu"
+    j = np.clip(np.searchsorted(t_imu, tf, side="right"), 1, len(t_imu) - 1)
+    gap = (t_imu[j] - t_imu[j - 1]) > max_gap_s
+    status[inside & gap] = "imu_gap"
+    ok = status == "ok"
+    R = np.full((n, 3, 3), np.nan)
+    if ok.any():
+        R[ok] = Slerp(t_imu, Rotation.from_quat(q))(tf[ok]).as_matrix()
+    # gravity-free acceleration per IMU sample: f - R^T g_up
+    Rs = Rotation.from_quat(q).as_matrix()
+    a_lin = imu.acc - GRAVITY_M_S2 * Rs[:, 2, :]
+    w2 = np.sum(imu.gyro**2, axis=1)
+    a2 = np.sum(a_lin**2, axis=1)
+    hw = half_window_s
+    if hw is None:
+        hw = 0.5 * float(np.median(np.diff(tf))) if n > 1 else 0.5 / 30
+    c_w = np.concatenate([[0.0], np.cumsum(w2)])
+    c_a = np.concatenate([[0.0], np.cumsum(a2)])
+    lo = np.searchsorted(t_imu, tf - hw, side="left")
+    hi = np.searchsorted(t_imu, tf + hw, side="right")
+    cnt = hi - lo
+    # at least the two bracketing samples
+    empty = cnt < 1
+    lo = np.where(empty, j - 1, lo)
+    hi = np.where(empty, j + 1, hi)
+    cnt = hi - lo
+    omega_rms = np.sqrt((c_w[hi] - c_w[lo]) / cnt)
+    acc_rms = np.sqrt((c_a[hi] - c_a[lo]) / cnt)
+    omega_rms[~ok] = np.nan
+    acc_rms[~ok] = np.nan
+    return AlignedImu(R, omega_rms, acc_rms, status)
+
+
+def motion_weights(
+    acc_rms: np.ndarray,
+    omega_rms: np.ndarray,
+    *,
+    theta_a: float = 1.0,
+    theta_w: float = 5.0,
+    lam: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Motion intensity ``δ = max(‖a‖/θ_a, ‖ω‖/θ_ω)`` and weight ``α = exp(−λ δ)``."""
+    delta = np.maximum(np.asarray(acc_rms) / theta_a, np.asarray(omega_rms) / theta_w)
+    return delta, np.exp(-lam * delta)
+
+
+def compensate(
+    p_cam: np.ndarray,
+    T_base_cam_nominal: np.ndarray,
+    R_world_imu: np.ndarray,
+    R_imu_cam: np.ndarray,
+    t_s: np.ndarray,
+    *,
+    reference_window_s: float = 5.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """IMU attitude compensation of camera-frame points (n, 3) → base frame (n, 3).
+
+    ``T_base_cam_nominal`` (n, 4, 4) per point, ``R_world_imu`` (n, 3, 3) at the point's
+    time (NaN rows are not compensated and come back NaN). Returns the compensated points
+    and the rotation ``R_base_cam`` used per point (n, 3, 3).
+    """
+    n = len(p_cam)
+    ok = np.isfinite(R_world_imu).all(axis=(1, 2)) & np.isfinite(p_cam).all(axis=1)
+    R_wc = np.einsum("nij,jk->nik", R_world_imu, R_imu_cam)
+    M = np.einsum("nij,nkj->nik", R_wc, T_base_cam_nominal[:, :3, :3])  # R_world_base per frame
+    M[~ok] = 0.0
+    c = np.concatenate([np.zeros((1, 3, 3)), np.cumsum(M, axis=0)])
+    cnt = np.concatenate([[0], np.cumsum(ok)])
+    lo = np.searchsorted(t_s, t_s - reference_window_s / 2, side="left")
+    hi = np.searchsorted(t_s, t_s + reference_window_s / 2, side="right")
+    S = c[hi] - c[lo]
+    has = (cnt[hi] - cnt[lo]) > 0
+    S[~has] = np.eye(3)
+    U, _, Vt = np.linalg.svd(S)
+    D = np.ones((n, 3))
+    D[:, 2] = np.sign(np.linalg.det(U @ Vt))
+    R_wb = np.einsum("nij,nj,njk->nik", U, D, Vt)  # chordal mean projected onto SO(3)
+    R_bc = np.einsum("nji,njk->nik", R_wb, R_wc)
+    out = np.einsum("nij,nj->ni", R_bc, p_cam) + T_base_cam_nominal[:, :3, 3]
+    out[~ok] = np.nan
+    R_bc[~ok] = np.nan
+    return out, R_bc
+
+
+def sliding_window(
+    points: np.ndarray,
+    weights: np.ndarray | None,
+    k: int,
+    *,
+    max_k: int | None = None,
+    min_ess: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Causal weighted mean of the last ``k`` rows (current included).
+
+    Rows with NaN or zero weight do not count. Adaptive length: when a burst of motion
+    leaves the last ``k`` rows with too little information — their weights sum to less than
+    half of ``k`` typical (median) weights (with inverse-variance weights Σw is the
+    precision of the mean), or a few frames dominate (effective sample size
+    ``(Σw)² / Σw²`` below ``min_ess``, default k/2) — the window reaches further back, in
+    steps of ``k`` up to ``max_k`` rows (default 4k). Returns the means (n, 3; NaN where a
+    window holds no valid row) and the window length used per row.
+    """
+    p = np.asarray(points, float)
+    n = len(p)
+    w = np.ones(n) if weights is None else np.asarray(weights, float).copy()
+    good = np.isfinite(p).all(axis=1) & np.isfinite(w) & (w > 0)
+    w[~good] = 0.0
+    pw = np.where(good[:, None], p, 0.0) * w[:, None]
+    cp = np.concatenate([np.zeros((1, 3)), np.cumsum(pw, axis=0)])
+    cw = np.concatenate([[0.0], np.cumsum(w)])
+    cw2 = np.concatenate([[0.0], np.cumsum(w * w)])
+    idx = np.arange(1, n + 1)
+    kmax = max_k if max_k is not None else 4 * k
+    need = min_ess if min_ess is not None else k / 2
+    length = np.full(n, k)
+    if weights is not None and kmax > k and good.any():
+        w_typ = float(np.median(w[good]))
+        done = np.zeros(n, bool)
+        for L in range(k, kmax + 1, k):
+            lo = np.maximum(idx - L, 0)
+            sw, sw2 = cw[idx] - cw[lo], cw2[idx] - cw2[lo]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ess = np.where(sw2 > 0, sw * sw / sw2, 0.0)
+            enough = (ess >= need) & (sw >= 0.5 * k * w_typ)
+            take = ~done & (enough | (L + k > kmax))
+            length[take] = L
+            done |= take
+    lo = np.maximum(idx - length, 0)
+    sw = cw[idx] - cw[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = (cp[idx] - cp[lo]) / sw[:, None]
+    out[sw <= 1e-300] = np.nan
+    return out, np.minimum(length, idx)
+
+
+@dataclass(frozen=True)
+class KalmanOutput:
+    state: np.ndarray  # (n, 6) x y z vx vy vz (NaN before initialisation)
+    sigma_pos: np.ndarray  # (n,) 1σ of the position per axis, m
+    status: np.ndarray  # "update" | "predict" | "gated" | "init" | "reset" | "lost"
+
+
+def cv_kalman(
+    t_s: np.ndarray,
+    z: np.ndarray,
+    *,
+    q: float = 0.0005,
+    r: float = 0.01,
+    gate: float = 16.27,
+    reset_after: int = 15,
+    v0: float = 0.5,
+) -> KalmanOutput:
+    """Constant-velocity Kalman filter over measurements ``z`` (n, 3) at times ``t_s``.
+
+    Axes are independent with the same noise, so the 2x2 covariance is shared by x, y, z
+    (one scalar recursion). NaN rows are missing measurements (prediction only). A
+    measurement whose normalised innovation squared exceeds ``gate`` (χ²₃ 99.9 %) is
+    rejected; after ``reset_after`` consecutive frames without an accepted measurement the
+    track is declared lost and the next measurement re-initialises it.
+    """
+    n = len(t_s)
+    X = np.full((n, 6), np.nan)
+    sig = np.full(n, np.nan)
+    status = np.empty(n, dtype=object)
+    x = np.zeros(3)
+    v = np.zeros(3)
+    p11 = p12 = p22 = 0.0
+    alive = False
+    missed = 0
+    t_prev = 0.0
+    r2 = r * r
+    for i in range(n):
+        zi = z[i]
+        has = bool(np.isfinite(zi).all())
+        if not alive:
+            if has:
+                x, v = zi.copy(), np.zeros(3)
+                p11, p12, p22 = r2, 0.0, v0 * v0
+                alive, missed, t_prev = True, 0, t_s[i]
+                status[i] = "init"
+                X[i, :3], X[i, 3:] = x, v
+                sig[i] = math.sqrt(p11)
+            else:
+                status[i] = "lost"
+            continue
+        dt = float(t_s[i] - t_prev)
+        t_prev = t_s[i]
+        # predict
+        x = x + dt * v
+        p11, p12, p22 = (
+            p11 + 2 * dt * p12 + dt * dt * p22 + q * dt**3 / 3,
+            p12 + dt * p22 + q * dt * dt / 2,
+            p22 + q * dt,
+        )
+        st = "predict"
+        if has:
+            y = zi - x
+            s = p11 + r2
+            nis = float(y @ y) / s
+            if nis <= gate:
+                k1, k2 = p11 / s, p12 / s
+                x = x + k1 * y
+                v = v + k2 * y
+                p11, p12, p22 = (1 - k1) * p11, (1 - k1) * p12, p22 - k2 * p12
+                missed = 0
+                st = "update"
+            else:
+                missed += 1
+                st = "gated"
+        else:
+            missed += 1
+        if missed >= reset_after:
+            alive = False
+            status[i] = "reset"
+            continue
+        status[i] = st
+        X[i, :3], X[i, 3:] = x, v
+        sig[i] = math.sqrt(p11)
+    return KalmanOutput(X, sig, status)
+
+
+@dataclass
+class FusionParams:
+    """Settings of :func:`fuse_points` (SI units)."""
+
+    window: int = 10
+    max_window: int = 40
+    weights: str = "adaptive"  # "adaptive" | "uniform"
+    compensation: str = "imu"  # "imu" | "none"
+    filter: str = "cv-kalman"  # "cv-kalman" | "none"
+    theta_a: float = 1.0
+    theta_w: float = 5.0
+    lam: float = 1.0
+    time_offset_s: float = 0.0
+    max_gap_s: float = 0.05
+    reference_window_s: float = 5.0
+    q: float = 0.0005
+    r: float = 0.01
+    gate: float = 16.27
+    reset_after: int = 15
+    track_gate_m: float = 0.15
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _tracks(t: np.ndarray, frame: np.ndarray, p: np.ndarray, gate: float) -> np.ndarray:
+    """Association of points to tracks: one track when no frame has two points; otherwise,
+    frame by frame, each point joins the nearest track (distance to the median of the
+    track's last 15 points) within ``gate`` or starts a new one."""
+    ids = np.full(len(p), -1)
+    valid = np.isfinite(p).all(axis=1)
+    _, counts = np.unique(frame[valid], return_counts=True)
+    if counts.size == 0 or counts.max() <= 1:
+        ids[valid] = 0
+        return ids
+    hist: list[list[np.ndarray]] = []
+    order = np.argsort(t, kind="stable")
+    i = 0
+    while i < len(order):
+        j = i
+        while j < len(order) and frame[order[j]] == frame[order[i]]:
+            j += 1
+        centres = [np.median(np.array(h[-15:]), axis=0) for h in hist]
+        taken: set[int] = set()
+        for r in (r for r in order[i:j] if valid[r]):
+            best, bd = -1, gate
+            for k, c in enumerate(centres):
+                d = float(np.linalg.norm(p[r] - c))
+                if d < bd and k not in taken:
+                    best, bd = k, d
+            if best < 0:
+                hist.append([])
+                centres.append(p[r])
+                best = len(hist) - 1
+            hist[best].append(p[r])
+            taken.add(best)
+            ids[r] = best
+        i = j
+    return ids
+
+
+def fuse_points(
+    frame: Sequence[str],
+    t_s: np.ndarray,
+    p_cam: np.ndarray,
+    T_base_cam_nominal: np.ndarray,
+    *,
+    imu: ImuStream | None = None,
+    T_imu_cam: np.ndarray | None = None,
+    params: FusionParams | None = None,
+    track: np.ndarray | None = None,
+) -> pd.DataFrame:
+    """Fuse per-frame points (one row per located object per frame) into stable base-frame
+    positions. Returns one row per input row with: ``track``, the raw base point
+    (``raw_*``), the compensated point (``comp_*``), motion intensity ``delta`` and weight
+    ``alpha``, the window mean (``win_*``), the filter state (``kf_*``, ``kf_v*``,
+    ``kf_sigma_m``), and ``status`` / ``reason``."""
+    import pandas as pd
+
+    P = params or FusionParams()
+    t = np.asarray(t_s, float)
+    frame_a = np.asarray(list(frame), dtype=object)
+    n = len(t)
+    if n == 0:
+        raise InputError("no points to fuse")
+    _check_monotonic(t, "points", "frame", strict=False)
+    p_cam = np.asarray(p_cam, float).reshape(n, 3)
+    Tn = np.asarray(T_base_cam_nominal, float).reshape(n, 4, 4)
+    raw = np.einsum("nij,nj->ni", Tn[:, :3, :3], p_cam) + Tn[:, :3, 3]
+    status = np.where(np.isfinite(p_cam).all(axis=1), "ok", "no_point").astype(object)
+    reason = np.where(status == "ok", "", "no located point in this row").astype(object)
+    delta = np.full(n, np.nan)
+    alpha = np.ones(n)
+    comp = raw.copy()
+    if imu is not None:
+        al = align_imu(imu, t, time_offset_s=P.time_offset_s, max_gap_s=P.max_gap_s)
+        bad = (al.status != "ok") & (status == "ok")
+        status[bad] = al.status[bad]
+        reason[bad] = np.where(
+            al.status[bad] == "imu_gap",
+            f"IMU samples around this frame are more than {P.max_gap_s * 1000:.0f} ms apart",
+            "frame time outside the IMU stream (not extrapolated)",
+        )
+        delta, alpha = motion_weights(
+            al.acc_rms, al.omega_rms, theta_a=P.theta_a, theta_w=P.theta_w, lam=P.lam
+        )
+        if P.compensation == "imu":
+            if T_imu_cam is None:
+                raise InputError(
+                    "IMU compensation needs T_imu_cam (--T-imu-cam, or --T-ee-imu with --handeye)"
+                )
+            comp, _ = compensate(
+                p_cam, Tn, al.R_world_imu, np.asarray(T_imu_cam)[:3, :3], t,
+                reference_window_s=P.reference_window_s,
+            )  # fmt: skip
+        comp[status != "ok"] = np.nan
+    elif P.compensation == "imu" or P.weights == "adaptive":
+        raise InputError(
+            "IMU compensation and adaptive weights need an IMU stream (--imu); use --compensation none --weights uniform without one"
+        )
+    comp[status != "ok"] = np.nan
+    ids = np.asarray(track) if track is not None else _tracks(t, frame_a, comp, P.track_gate_m)
+    win = np.full((n, 3), np.nan)
+    win_len = np.zeros(n, int)
+    kf = np.full((n, 6), np.nan)
+    kf_sig = np.full(n, np.nan)
+    kf_status = np.full(n, "", dtype=object)
+    w = alpha if P.weights == "adaptive" else np.ones(n)
+    for tr in np.unique(ids[ids >= 0]):
+        rows = np.flatnonzero(ids == tr)
+        rows = rows[np.argsort(t[rows], kind="stable")]
+        win[rows], win_len[rows] = sliding_window(
+            comp[rows], w[rows] if P.weights == "adaptive" else None, P.window, max_k=P.max_window
+        )
+        if P.filter == "cv-kalman":
+            out = cv_kalman(
+                t[rows], win[rows], q=P.q, r=P.r, gate=P.gate, reset_after=P.reset_after
+            )
+            kf[rows], kf_sig[rows], kf_status[rows] = out.state, out.sigma_pos, out.status
+    cols: dict[str, Any] = {"frame": frame_a, "t_s": t, "track": ids}
+    for name, arr in (("raw", raw), ("comp", comp), ("win", win)):
+        for j, a in enumerate("xyz"):
+            cols[f"{name}_{a}_m"] = arr[:, j]
+    cols["delta"] = delta
+    cols["alpha"] = alpha
+    cols["window_len"] = win_len
+    if P.filter == "cv-kalman":
+        for j, a in enumerate(["x", "y", "z", "vx", "vy", "vz"]):
+            cols[f"kf_{a}_{'m' if j < 3 else 'm_s'}"] = kf[:, j]
+        cols["kf_sigma_m"] = kf_sig
+        cols["kf_status"] = kf_status
+    cols["status"] = status
+    cols["reason"] = reason
+    return pd.DataFrame(cols)
+
+
+def read_transform_file(path: str | os.PathLike[str], name: str) -> np.ndarray:
+    """A 4x4 transform from YAML: ``matrix`` (4x4), or ``translation_m`` + ``quaternion_xyzw``,
+    at the top level or under the key ``name`` (e.g. ``T_imu_cam``)."""
+    from calibkit.geometry import check_transform, transform_from_quat_xyzw
+    from calibkit.io import read_yaml
+
+    doc = read_yaml(path)
+    if isinstance(doc, dict) and isinstance(doc.get(name), dict):
+        doc = doc[name]
+    if not isinstance(doc, dict):
+        raise InputError(
+            f"{path}: expected a mapping with 'matrix' or 'translation_m' + 'quaternion_xyzw' for {name}"
+        )
+    if "matrix" in doc:
+        T = np.asarray(doc["matrix"], float)
+        if T.shape != (4, 4):
+            raise InputError(f"{path}: {name} matrix must be 4x4, got {T.shape}")
+        return check_transform(T, source=str(Path(path)))
+    if "translation_m" in doc and "quaternion_xyzw" in doc:
+        return transform_from_quat_xyzw(doc["translation_m"], doc["quaternion_xyzw"])
+    raise InputError(f"{path}: no 'matrix' or 'translation_m' + 'quaternion_xyzw' for {name}")
+
+
+#: Stages compared by :func:`stage_errors`: (name, column prefix).
+STAGES = (
+    ("raw per-frame (robot pose only)", "raw"),
+    ("sliding window (uniform)", "uni"),
+    ("IMU-compensated per-frame", "comp"),
+    ("IMU-weighted window", "win"),
+    ("IMU + window + Kalman", "kf"),
+)
+
+
+def stage_errors(
+    df: pd.DataFrame,
+    truth: str | os.PathLike[str] | pd.DataFrame,
+    *,
+    frame: str = "base",
+    window: int = 10,
+) -> pd.DataFrame:
+    """Errors of every fusion stage against ground truth (``truth.csv`` of ``calibkit synth
+    scene --vibration``: ``frame, target, x_base_m, y_base_m, z_base_m``).
+
+    Each track is matched to the true target nearest to its median raw position; rows are
+    compared with that target's position in their frame. Returns one row per stage: ``n``,
+    MAE / STD / RMSE of the 3D error and the RMSE per axis, mm. The uniform sliding window
+    over the raw points (``uni``) is computed here for the comparison.
+    """
+    import pandas as pd
+
+    from calibkit.metrics import error_statistics
+
+    if frame != "base":
+        raise InputError(
+            "per-stage errors need base-frame points: give --handeye and --robot-poses"
+        )
+    if isinstance(truth, pd.DataFrame):
+        tt = truth
+    else:
+        from calibkit.io import read_csv_table
+
+        tab = read_csv_table(truth)
+        need = ["frame", "target", "x_base_m", "y_base_m", "z_base_m"]
+        miss = [c for c in need if c not in tab.header]
+        if miss:
+            raise InputError(
+                f"{tab.source}: missing truth column(s) {', '.join(miss)}; found: {', '.join(tab.header)}"
+            )
+        tt = pd.DataFrame({"frame": tab.column("frame"), "target": tab.column("target")})
+        tt[["x", "y", "z"]] = tab.floats(["x_base_m", "y_base_m", "z_base_m"])
+    centres = tt.groupby("target")[["x", "y", "z"]].median()
+    lookup = {
+        (f, str(k)): np.array([x, y, z])
+        for f, k, x, y, z in tt[["frame", "target", "x", "y", "z"]].itertuples(index=False)
+    }
+    raw = df[["raw_x_m", "raw_y_m", "raw_z_m"]].to_numpy()
+    truth_p = np.full((len(df), 3), np.nan)
+    uni = np.full((len(df), 3), np.nan)
+    for tr in np.unique(df["track"][df["track"] >= 0]):
+        rows = np.flatnonzero(df["track"].to_numpy() == tr)
+        med = np.nanmedian(raw[rows], axis=0)
+        k = str(centres.index[int(np.argmin(np.linalg.norm(centres.to_numpy() - med, axis=1)))])
+        for r in rows:
+            truth_p[r] = lookup.get(
+                (df["frame"].iloc[r], k),
+                centres.loc[k].to_numpy() if k in centres.index else np.nan,
+            )
+        uni[rows], _ = sliding_window(raw[rows], None, window)
+    out = []
+    cols = {"uni": uni}
+    for name, pre in STAGES:
+        if pre == "kf" and "kf_x_m" not in df.columns:
+            continue
+        P = cols[pre] if pre in cols else df[[f"{pre}_x_m", f"{pre}_y_m", f"{pre}_z_m"]].to_numpy()
+        E = (P - truth_p) * 1000.0
+        ok = np.isfinite(E).all(axis=1)
+        e3 = np.linalg.norm(E[ok], axis=1)
+        s = error_statistics(e3)
+        out.append(
+            {
+                "stage": name,
+                "n": int(ok.sum()),
+                "mae_mm": s["mae"],
+                "std_mm": s["std"],
+                "rmse_mm": s["rmse"],
+                "max_mm": s["max_abs"],
+                **{
+                    f"rmse_{a}_mm": float(np.sqrt(np.mean(E[ok, j] ** 2)))
+                    for j, a in enumerate("xyz")
+                },
+            }
+        )
+    return pd.DataFrame(out)

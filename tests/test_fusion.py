@@ -1,0 +1,277 @@
+"""calibkit.fusion against synthetic vibrating streams with known truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import assert_one_line_error, run_cli
+
+from calibkit.errors import InputError
+from calibkit.fusion import (
+    FusionParams,
+    ImuStream,
+    align_imu,
+    cv_kalman,
+    fuse_points,
+    read_imu_csv,
+    sliding_window,
+    stage_errors,
+)
+from calibkit.synthetic import vibration_points, vibration_stream
+
+
+def _stream(level: str, seed: int, **kw):
+    rng = np.random.default_rng(seed)
+    st = vibration_stream(level, rng, duration_s=kw.pop("duration_s", 20.0), **kw)
+    Tn = st["T_base_cam_nominal"]
+    target = (Tn[:3, :3] @ np.array([0.02, -0.01, 0.65]) + Tn[:3, 3])[None]
+    return st, target, rng
+
+
+def _imu(st, attitude=True) -> ImuStream:
+    i = st["imu"]
+    return ImuStream(i["t_s"], i["acc"], i["gyro"], i["quat_xyzw"] if attitude else None)
+
+
+def _rmse(P, truth) -> float:
+    return float(np.sqrt(np.nanmean(np.sum((P - truth) ** 2, axis=1)))) * 1000
+
+
+@pytest.mark.parametrize("attitude", [True, False], ids=["imu-attitude", "gyro-integrated"])
+def test_attitude_compensation_removes_rotational_jitter(attitude: bool) -> None:
+    """Noise-free points: what remains after compensation is the translational jitter."""
+    st, target, rng = _stream("severe", 5)
+    pts = vibration_points(st, target, rng, sigma_m=0.0, outlier_fraction=0.0, drop_fraction=0.0)
+    n = len(pts["t_s"])
+    Tn = np.tile(st["T_base_cam_nominal"], (n, 1, 1))
+    df = fuse_points(
+        pts["frame"].astype(str),
+        pts["t_s"],
+        pts["p_cam"],
+        Tn,
+        imu=_imu(st, attitude),
+        T_imu_cam=st["T_imu_cam"],
+    )
+    raw = _rmse(df[["raw_x_m", "raw_y_m", "raw_z_m"]].to_numpy(), pts["truth_base"])
+    comp = _rmse(df[["comp_x_m", "comp_y_m", "comp_z_m"]].to_numpy(), pts["truth_base"])
+    tr = st["T_base_cam_true"][:, :3, 3] - st["T_base_cam_nominal"][:3, 3]
+    floor = 1000 * float(np.sqrt(np.mean(np.sum(tr**2, axis=1))))
+    assert raw > 5 * floor  # attitude jitter dominates the raw error
+    assert comp < floor + (0.2 if attitude else 0.8)  # mm: 0.02° IMU noise / gyro drift on top
+
+
+@pytest.mark.parametrize("level", ["moderate", "severe"])
+def test_each_stage_beats_the_one_before(level: str) -> None:
+    """raw > uniform window > IMU-weighted window > + Kalman, averaged over 3 seeds."""
+    res = []
+    for seed in (5, 6, 7):
+        st, target, rng = _stream(level, seed)
+        pts = vibration_points(st, target, rng)
+        n = len(pts["t_s"])
+        Tn = np.tile(st["T_base_cam_nominal"], (n, 1, 1))
+        df = fuse_points(
+            pts["frame"].astype(str),
+            pts["t_s"],
+            pts["p_cam"],
+            Tn,
+            imu=_imu(st),
+            T_imu_cam=st["T_imu_cam"],
+        )
+        import pandas as pd
+
+        truth = pd.DataFrame(
+            {"frame": pts["frame"].astype(str), "target": pts["target"].astype(str)}
+        )
+        truth[["x", "y", "z"]] = pts["truth_base"]
+        s = stage_errors(df, truth).set_index("stage")
+        res.append(
+            [
+                s.loc[k, "rmse_mm"]
+                for k in (
+                    "raw per-frame (robot pose only)",
+                    "sliding window (uniform)",
+                    "IMU-weighted window",
+                    "IMU + window + Kalman",
+                )
+            ]
+        )
+    raw, uni, win, kf = np.mean(res, axis=0)
+    assert raw > 2 * uni and uni > win > kf, (raw, uni, win, kf)
+
+
+def test_time_alignment_with_clock_offset_and_rates() -> None:
+    """A 0.25 s IMU clock offset at 400 Hz / 15 fps: the right offset restores the compensation."""
+    st, target, rng = _stream(
+        "severe", 3, duration_s=10.0, fps=15.0, imu_hz=400.0, imu_clock_offset_s=0.25
+    )
+    pts = vibration_points(st, target, rng, sigma_m=0.0, outlier_fraction=0.0, drop_fraction=0.0)
+    n = len(pts["t_s"])
+    Tn = np.tile(st["T_base_cam_nominal"], (n, 1, 1))
+    out = {}
+    for off in (0.0, 0.25):
+        df = fuse_points(pts["frame"].astype(str), pts["t_s"], pts["p_cam"], Tn, imu=_imu(st), T_imu_cam=st["T_imu_cam"],
+                         params=FusionParams(time_offset_s=off))  # fmt: skip
+        out[off] = _rmse(df[["comp_x_m", "comp_y_m", "comp_z_m"]].to_numpy(), pts["truth_base"])
+    assert out[0.25] < 2.5 and out[0.0] > 3 * out[0.25], out
+    # interpolation itself: attitude at frame times equals the truth within the IMU's noise
+    al = align_imu(_imu(st), pts["t_s"], time_offset_s=0.25)
+    assert (al.status == "ok").all()
+
+
+def test_gaps_and_non_overlap_are_flagged_not_extrapolated() -> None:
+    st, _, _ = _stream("moderate", 2, duration_s=6.0)
+    imu = _imu(st)
+    keep = ~((imu.t_s > 2.0) & (imu.t_s < 2.3))  # a 300 ms hole
+    holed = ImuStream(imu.t_s[keep], imu.acc[keep], imu.gyro[keep], imu.quat_xyzw[keep])
+    t = np.array([1.0, 2.1, 2.2, 3.0, 7.0])
+    al = align_imu(holed, t, max_gap_s=0.05)
+    assert list(al.status) == ["ok", "imu_gap", "imu_gap", "ok", "outside_imu"]
+    assert np.isnan(al.R_world_imu[1]).all() and np.isfinite(al.R_world_imu[0]).all()
+    with pytest.raises(InputError, match="do not overlap"):
+        align_imu(imu, np.array([100.0, 101.0]))
+
+
+def test_kalman_dropped_frames_and_reset() -> None:
+    rng = np.random.default_rng(0)
+    t = np.arange(0, 10, 1 / 30)
+    t = np.delete(t, np.arange(50, 60))  # dropped frames: variable dt
+    truth = np.column_stack([0.1 * t, np.zeros_like(t), np.ones_like(t)])  # 0.1 m/s along x
+    z = truth + rng.normal(0, 0.003, truth.shape)
+    z[(t > 5) & (t < 6)] = np.nan  # target lost for 1 s (30 frames)
+    z[200] += [0.5, 0, 0]  # an outlier
+    out = cv_kalman(t, z, q=0.01, r=0.003, reset_after=15)
+    st = out.status
+    assert st[0] == "init" and st[200] == "gated"
+    lost = np.flatnonzero(st == "reset")
+    assert len(lost) == 1 and 5.4 < t[lost[0]] < 5.6  # 15 frames after the loss began
+    back = np.flatnonzero((t > 5) & np.isfinite(z).all(axis=1))[0]
+    assert st[back] == "init"  # re-initialised on return
+    late = t > 8
+    assert np.sqrt(np.mean((out.state[late, 3] - 0.1) ** 2)) < 0.02  # velocity recovered, m/s
+    assert np.sqrt(np.nanmean((out.state[late, :3] - truth[late]) ** 2)) < 0.0025
+
+
+def test_sliding_window_extends_in_bursts() -> None:
+    p = np.zeros((30, 3))
+    w = np.ones(30)
+    w[20:] = 1e-6  # a burst: the last frames are nearly worthless
+    p[20:] = 1.0
+    m, L = sliding_window(p, w, 5)
+    assert L[25] > 5 and abs(m[25, 0]) < 0.01  # reaches back to the calm frames
+    m_u, L_u = sliding_window(p, None, 5)
+    assert (L_u == np.minimum(5, np.arange(1, 31))).all() and m_u[29, 0] == 1.0
+
+
+def test_read_imu_csv_bad_input(tmp_path: Path) -> None:
+    f = tmp_path / "imu.csv"
+    f.write_text(
+        "t_s,ax,ay,az,wx,wy,wz\n0.0,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n0.005,0,0,9.8,0,0,0\n"
+    )
+    with pytest.raises(InputError, match="not strictly increasing at line 4"):
+        read_imu_csv(f)
+    f.write_text("t,ax,ay,az\n0,0,0,9.8\n")
+    with pytest.raises(InputError, match="missing IMU column.*found: t, ax, ay, az"):
+        read_imu_csv(f)
+
+
+@pytest.fixture(scope="module")
+def vib(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("vib") / "v"
+    code, _, err = run_cli(
+        "synth",
+        "scene",
+        "--out",
+        str(d),
+        "--vibration",
+        "severe",
+        "--duration",
+        "30",
+        "--points-only",
+        "--seed",
+        "3",
+    )
+    assert code == 0, err
+    import yaml
+
+    doc = yaml.safe_load((d / "handeye_truth.yaml").read_text())
+    (d / "he.yaml").write_text(
+        yaml.safe_dump({"kind": "handeye", "setup": "eye-in-hand", "T_ee_cam": doc["T_ee_cam"]})
+    )
+    return d
+
+
+def test_fuse_cli_end_to_end(vib: Path, tmp_path: Path) -> None:
+    args = ["fuse", "--points", str(vib / "points.csv"), "--imu", str(vib / "imu.csv"), "--T-imu-cam", str(vib / "T_imu_cam.yaml"),
+            "--handeye", str(vib / "he.yaml"), "--robot-poses", str(vib / "robot_poses.csv"), "--truth", str(vib / "truth.csv")]  # fmt: skip
+    code, out, err = run_cli(
+        *args,
+        "-o",
+        str(tmp_path / "f.csv"),
+        "--report",
+        str(tmp_path / "rep"),
+        "--rerun",
+        str(tmp_path / "f.rrd"),
+    )
+    assert code == 0, err
+    rmse = {
+        ln[:34].strip(): float(ln.split()[-1])
+        for ln in out.splitlines()
+        if ln.startswith(("raw", "sliding", "IMU"))
+    }
+    assert (
+        rmse["raw per-frame (robot pose only)"]
+        > rmse["sliding window (uniform)"]
+        > rmse["IMU-weighted window"]
+    )
+    assert rmse["IMU + window + Kalman"] < 4.0
+    for f in ("report.html", "positions.png", "weights.png", "stages.csv"):
+        assert (tmp_path / "rep" / f).stat().st_size > 0
+    assert (tmp_path / "f.rrd").stat().st_size > 0
+    import pandas as pd
+
+    df = pd.read_csv(tmp_path / "f.csv")
+    assert {"frame", "t_s", "track", "alpha", "delta", "kf_x_m", "kf_vx_m_s", "status"} <= set(
+        df.columns
+    )
+    # a plain sliding window without an IMU
+    code, _, err = run_cli("fuse", "--points", str(vib / "points.csv"), "--weights", "uniform", "--compensation", "none",
+                           "--filter", "none", "-o", str(tmp_path / "g.csv"))  # fmt: skip
+    assert code == 0, err
+
+
+def test_fuse_cli_bad_input(vib: Path, tmp_path: Path) -> None:
+    out = str(tmp_path / "f.csv")
+    code, _, err = run_cli("fuse", "--points", str(vib / "points.csv"), "-o", out)
+    assert_one_line_error(code, err, "need an IMU stream")
+    code, _, err = run_cli(
+        "fuse", "--points", str(vib / "points.csv"), "--imu", str(vib / "imu.csv"), "-o", out
+    )
+    assert_one_line_error(code, err, "T_imu_cam")
+    shifted = tmp_path / "imu_late.csv"
+    lines = (vib / "imu.csv").read_text().splitlines()
+    body = [
+        ",".join([f"{float(ln.split(',')[0]) + 1000:.4f}", *ln.split(",")[1:]]) for ln in lines[2:]
+    ]
+    shifted.write_text("\n".join(lines[:2] + body) + "\n")
+    code, _, err = run_cli(
+        "fuse",
+        "--points",
+        str(vib / "points.csv"),
+        "--imu",
+        str(shifted),
+        "--T-imu-cam",
+        str(vib / "T_imu_cam.yaml"),
+        "-o",
+        out,
+    )
+    assert_one_line_error(code, err, "do not overlap")
+    bad = tmp_path / "p.csv"
+    txt = (vib / "points.csv").read_text().splitlines()
+    bad.write_text("\n".join([txt[0], txt[5], *txt[2:5], txt[1], *txt[6:]]) + "\n")
+    code, _, err = run_cli(
+        "fuse", "--points", str(bad), "--weights", "uniform", "--compensation", "none", "-o", out
+    )
+    assert_one_line_error(code, err, "not monotonic")
+    assert not Path(out).exists()
