@@ -299,6 +299,12 @@ class CsvTable:
     def floats(self, names: Sequence[str]) -> np.ndarray:
         """Columns ``names`` as a float array (n_rows, len(names)); NaN or text is an error."""
         idx = [self.header.index(n) for n in names]
+        try:  # fast path; the loop below finds and names the offending cell
+            fast = np.array([[row[i] for i in idx] for row in self.rows], dtype=float)
+            if np.isfinite(fast).all():
+                return fast.reshape(len(self.rows), len(idx))
+        except ValueError:
+            pass
         out = np.empty((len(self.rows), len(idx)))
         for r, (row, line) in enumerate(zip(self.rows, self.lines, strict=True)):
             for c, i in enumerate(idx):

@@ -253,7 +253,7 @@ def fuse(
     if "box" in tab.header:
         df.insert(2, "box", tab.column("box"))
     with atomic_path(out) as tmp:
-        df.to_csv(tmp, index=False, float_format="%.6f")
+        df.round(7).to_csv(tmp, index=False)  # 0.1 µm; round() is much faster than float_format
     counts = df["status"].value_counts().to_dict()
     click.echo(
         f"{len(df)} rows, {df['track'].max() + 1 if (df['track'] >= 0).any() else 0} track(s); "
