@@ -17,6 +17,7 @@ Run: .venv/bin/python benchmarks/fusion_accuracy.py [--seeds 5] [--duration 60] 
 from __future__ import annotations
 
 import argparse
+import itertools
 import tempfile
 from pathlib import Path
 
@@ -118,7 +119,7 @@ def show(title: str, t: pd.DataFrame) -> bool:
                 f"    {name:<34} MAE {r['mae_mm']:6.2f}  STD {r['std_mm']:6.2f}  RMSE {r['rmse_mm']:6.2f} mm"
             )
     rm = [t.loc[n, "rmse_mm"] for n in ORDER]
-    ok = all(a > b for a, b in zip(rm, rm[1:], strict=False))
+    ok = all(a > b for a, b in itertools.pairwise(rm))
     print(f"    each stage better than the one before (RMSE): {'yes' if ok else 'NO'}")
     return ok
 
