@@ -16,6 +16,7 @@ STAGES: list[tuple[str, str | None]] = [
     ("hand-eye calibration (eye-in-hand, two corrupted stations)", "calibkit.demo:stage_handeye"),
     ("localisation of occluded objects (base frame)", "calibkit.demo:stage_localize"),
     ("error report", "calibkit.demo:stage_report"),
+    ("vibrating platform: IMU compensation, window, Kalman", "calibkit.demo:stage_fusion"),
 ]
 
 
