@@ -70,7 +70,7 @@ _MODEL_ALIASES = {
 #: calibkit name → ROS ``distortion_model`` string.
 _ROS_NAMES = {"plumb_bob": "plumb_bob", "rational": "rational_polynomial", "fisheye": "equidistant"}
 
-CAMERA_FORMATS = ("ros", "opencv", "json", "realsense", "kalibr", "mrcal")
+CAMERA_FORMATS = ("ros", "opencv", "json", "realsense", "kalibr", "mrcal", "visp")
 
 _NEWTON_ITERS = 50
 _NEWTON_TOL = 1e-15
@@ -664,7 +664,7 @@ def _read_opencv_filestorage(path: Path) -> dict[str, Any]:
 
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
+    except (cv2.error, SystemError) as exc:  # a truncated XML raises SystemError in cv2
         msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else "unreadable"
         raise InputError(f"{path}: not a readable OpenCV FileStorage file: {msg}") from None
     if not fs.isOpened():
@@ -714,6 +714,15 @@ def load_camera_document(
         from calibkit.formats import camera_from_mrcal_text
 
         return camera_from_mrcal_text(p.read_text(encoding="utf-8"), source=str(p)), {}
+    if kind == "visp" or (kind == "opencv" and p.suffix.lower() == ".xml" and fmt is None):
+        from calibkit.formats import camera_from_visp_xml, is_visp_camera_xml
+
+        try:
+            text = p.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise InputError(f"{p}: not a text file") from None
+        if kind == "visp" or is_visp_camera_xml(text):
+            return camera_from_visp_xml(text, source=str(p), camera=camera_name), {}
     if kind == "opencv" and p.suffix.lower() == ".xml":
         doc = _read_opencv_filestorage(p)
     elif kind == "json" or kind == "realsense":
@@ -772,7 +781,7 @@ def save_camera(
 
     Parameters
     ----------
-    fmt : {'ros', 'opencv', 'json', 'realsense'}, optional
+    fmt : {'ros', 'opencv', 'json', 'realsense', 'kalibr', 'mrcal', 'visp'}, optional
         Default from the extension (.yaml → ROS/calibkit, .xml → OpenCV, .json → JSON).
         ``opencv`` with a .yaml/.yml name writes OpenCV FileStorage YAML.
     extra : mapping, optional
@@ -811,6 +820,12 @@ def save_camera(
         from calibkit.formats import camera_to_mrcal_text
 
         text = camera_to_mrcal_text(camera)
+        with atomic_write(p) as fh:
+            fh.write(text)
+    elif kind == "visp":
+        from calibkit.formats import camera_to_visp_xml
+
+        text = camera_to_visp_xml(camera)
         with atomic_write(p) as fh:
             fh.write(text)
     else:

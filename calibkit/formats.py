@@ -1,7 +1,14 @@
-"""Readers and writers for formats other tools use (more in the interoperability work).
+"""Readers and writers for the formats other tools use.
 
-* ViSP ``vpPoseVector`` YAML: ``rows: 6, cols: 1, data: [[tx], [ty], [tz], [tux], [tuy], [tuz]]``
-  — metres and θu (axis × angle, rad); the pose ``aMb`` of frame b in frame a.
+Cameras (behind :func:`calibkit.camera.load_camera` / ``save_camera``): Kalibr camchain
+(pinhole radtan / equidistant), mrcal ``.cameramodel`` text (PINHOLE, OPENCV4/5/8), ViSP
+camera XML (``perspectiveProjWith/WithoutDistortion``). Poses: ViSP ``vpPoseVector`` YAML
+(``rows: 6, cols: 1, data: [[tx], [ty], [tz], [tux], [tuy], [tuz]]`` — metres and θu, the
+pose ``aMb`` of frame b in frame a), TUM, KITTI, 4x4 text matrices, MoveIt Calibration
+``pose_samples.json`` and CamOdoCal ``TransformPairsInput.yml`` (read). Transform exports
+of a hand-eye result: ROS 2 static transform (CLI line, launch snippet), URDF fixed joint,
+MoveIt YAML — each with a reader for the round trip. A conversion that would change the
+model is refused with the reason, never approximated silently.
 """
 
 from __future__ import annotations
@@ -332,3 +339,321 @@ def camera_to_mrcal_text(cam: Any) -> str:
         f"    'imagersize': [ {cam.width}, {cam.height} ],\n"
         "}\n"
     )
+
+
+# --------------------------------------------------------------------------- ViSP camera XML
+
+_VISP_WITH = "perspectiveProjWithDistortion"
+_VISP_WITHOUT = "perspectiveProjWithoutDistortion"
+
+
+def is_visp_camera_xml(text: str) -> bool:
+    head = text[:4000]
+    return (
+        "<camera>" in head
+        and ("<px>" in text or "<model>" in head)
+        and "<opencv_storage>" not in head
+    )
+
+
+def camera_from_visp_xml(text: str, *, source: str, camera: str | None = None) -> Any:
+    """A ViSP ``vpXmlParserCamera`` file. ``perspectiveProjWithDistortion``: ViSP's
+    undistorted→distorted model ``u = u0 + px·x·(1 + kud·r²)`` is plumb-bob with k1 = kud
+    (``kdu``, the approximate inverse, is not needed); preferred over
+    ``perspectiveProjWithoutDistortion`` when a camera holds both. Several cameras: choose
+    one by ``<name>`` with ``camera``."""
+    import xml.etree.ElementTree as ET
+
+    from calibkit.camera import CameraModel
+
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise InputError(f"{source}: malformed XML ({exc})") from None
+    cams = root.findall("camera") if root.tag != "camera" else [root]
+    if not cams:
+        raise InputError(f"{source}: no <camera> element (not a ViSP camera file)")
+    names = [(c.findtext("name") or "").strip() for c in cams]
+    if camera is not None:
+        if camera not in names:
+            raise InputError(
+                f"{source}: no camera named {camera!r}; the file has: {', '.join(names)}"
+            )
+        cam_el = cams[names.index(camera)]
+    elif len(cams) > 1:
+        raise InputError(
+            f"{source}: {len(cams)} cameras ({', '.join(names)}); choose one with --camera-name"
+        )
+    else:
+        cam_el = cams[0]
+    models = {(m.findtext("type") or "").strip(): m for m in cam_el.findall("model")}
+    m = models.get(_VISP_WITH) or models.get(_VISP_WITHOUT)
+    if m is None:
+        raise InputError(
+            f"{source}: no {_VISP_WITH} or {_VISP_WITHOUT} model (found: {', '.join(models) or 'none'})"
+        )
+
+    def num(el: Any, tag: str, default: float | None = None) -> float:
+        t = el.findtext(tag)
+        if t is None:
+            if default is not None:
+                return default
+            raise InputError(f"{source}: <{tag}> missing in the camera model")
+        try:
+            return float(t)
+        except ValueError:
+            raise InputError(f"{source}: <{tag}> is not a number: {t!r}") from None
+
+    try:
+        w, h = int(num(cam_el, "image_width")), int(num(cam_el, "image_height"))
+    except InputError:
+        raise InputError(
+            f"{source}: image_width / image_height missing (the size the camera was calibrated at)"
+        ) from None
+    kud = num(m, "kud", 0.0) if m is models.get(_VISP_WITH) else 0.0
+    K = np.array(
+        [[num(m, "px"), 0.0, num(m, "u0")], [0.0, num(m, "py"), num(m, "v0")], [0.0, 0.0, 1.0]]
+    )
+    return CameraModel(K=K, dist=np.array([kud, 0.0, 0.0, 0.0, 0.0]), model="plumb_bob", width=w, height=h,
+                       name=cam_el.findtext("name") or "camera")  # fmt: skip
+
+
+def camera_to_visp_xml(cam: Any) -> str:
+    """ViSP camera XML with both models. Only plumb-bob with k1 alone (and fx, fy, cx, cy)
+    is representable; ``kdu`` (ViSP's distorted→undistorted approximation) is fitted by
+    least squares over the image. Anything else is refused with the reason."""
+    from xml.sax.saxutils import escape
+
+    if cam.model != "plumb_bob" or np.any(np.abs(cam.dist[1:]) > 0):
+        raise InputError(
+            f"ViSP's perspectiveProjWithDistortion has one radial term (kud = k1); this {cam.model} camera has "
+            f"coefficients {np.round(cam.dist, 6).tolist()}: converting would change the projection"
+        )
+    kud = float(cam.dist[0])
+    kdu = 0.0
+    if kud != 0.0:
+        # distorted normalised radii over the image, undistorted radii from the exact model
+        uu, vv = np.meshgrid(np.linspace(0, cam.width - 1, 40), np.linspace(0, cam.height - 1, 30))
+        xd = (uu.ravel() - cam.cx) / cam.fx
+        yd = (vv.ravel() - cam.cy) / cam.fy
+        und = cam.undistort_normalized(np.column_stack([xd, yd]))
+        ok = np.isfinite(und).all(axis=1)
+        rd2 = (xd**2 + yd**2)[ok]
+        # ViSP: x_u = x_d (1 + kdu r_d²)  ->  least squares on x_u / x_d - 1 = kdu r_d²
+        ratio = np.linalg.norm(und[ok], axis=1) / np.maximum(np.sqrt(rd2), 1e-12) - 1.0
+        kdu = float(np.sum(ratio * rd2) / np.sum(rd2 * rd2))
+
+    def model(t: str, extra: str) -> str:
+        return (f"    <model>\n      <type>{t}</type>\n      <px>{cam.fx!r}</px>\n      <py>{cam.fy!r}</py>\n"
+                f"      <u0>{cam.cx!r}</u0>\n      <v0>{cam.cy!r}</v0>\n{extra}    </model>\n")  # fmt: skip
+
+    return (
+        '<?xml version="1.0"?>\n<root>\n  <!-- written by calibkit: ViSP vpXmlParserCamera format -->\n  <camera>\n'
+        f"    <name>{escape(cam.name)}</name>\n    <image_width>{cam.width}</image_width>\n    <image_height>{cam.height}</image_height>\n"
+        + model(_VISP_WITHOUT, "")
+        + model(_VISP_WITH, f"      <kud>{kud!r}</kud>\n      <kdu>{kdu!r}</kdu>\n")
+        + "  </camera>\n</root>\n"
+    )
+
+
+# --------------------------------------------------------------------------- trajectories
+
+#: Pose-file formats besides the calibkit CSV (see :func:`read_pose_file`).
+POSE_FILE_FORMATS = ("tum", "kitti", "matrix4x4", "visp-pose", "moveit-samples", "camodocal")
+
+
+def _numeric_lines(path: Path) -> list[tuple[int, list[float]]]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file") from None
+    out = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        s = line.split("#", 1)[0].replace(",", " ").split()
+        if not s:
+            continue
+        try:
+            out.append((lineno, [float(v) for v in s]))
+        except ValueError:
+            raise InputError(
+                f"{path}: line {lineno}: not all numbers: {line.strip()[:60]!r}"
+            ) from None
+    if not out:
+        raise InputError(f"{path}: no poses (empty file)")
+    return out
+
+
+def read_pose_file(path: str | os.PathLike[str], fmt: str, *, part: str | None = None) -> Any:
+    """Poses from another tool's file as a :class:`calibkit.io.PoseTable` (metres).
+
+    * ``tum``: ``timestamp tx ty tz qx qy qz qw`` per line (TUM RGB-D / ORB-SLAM); ids are the timestamps.
+    * ``kitti``: 12 numbers per line, the 3x4 ``[R | t]`` row-major; ids are line indices.
+    * ``matrix4x4``: 16 numbers per line, or blocks of four lines of 4 numbers.
+    * ``visp-pose``: one ViSP ``vpPoseVector`` YAML (θu).
+    * ``moveit-samples``: MoveIt Calibration's ``pose_samples.json``, a list of
+      ``[T_base_ee, T_cam_target]`` 4x4 pairs; ``part`` = ``robot`` or ``target``.
+    * ``camodocal``: CamOdoCal ``TransformPairsInput.yml`` (``T1_i``, ``T2_i``);
+      ``part`` = ``T1`` or ``T2``.
+    """
+    from calibkit.geometry import check_transform, transform_from_quat_xyzw
+    from calibkit.io import PoseTable
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: file not found")
+    src = str(p)
+    if fmt == "visp-pose":
+        return PoseTable(read_visp_pose_vector(p)[None], (p.stem,), source=src)
+    if fmt == "moveit-samples":
+        import json
+
+        try:
+            doc = json.loads(p.read_text(encoding="utf-8"))
+            arr = np.asarray(doc, dtype=float)
+        except (json.JSONDecodeError, ValueError, TypeError):
+            raise InputError(
+                f"{p}: not a MoveIt pose_samples.json (a list of [T_base_ee, T_cam_target] 4x4 pairs)"
+            ) from None
+        if arr.ndim != 4 or arr.shape[1:] != (2, 4, 4):
+            raise InputError(
+                f"{p}: expected a list of pairs of 4x4 matrices, got shape {arr.shape}"
+            )
+        if part not in ("robot", "target"):
+            raise InputError(
+                f"{p}: a MoveIt sample file holds two pose sets; choose --part robot (T_base_ee) or --part target (T_cam_target)"
+            )
+        T = arr[:, 0 if part == "robot" else 1]
+        for k, M in enumerate(T):
+            check_transform(M, source=f"{src}, sample {k}")
+        return PoseTable(
+            T,
+            tuple(f"{k:02d}" for k in range(len(T))),
+            "T_base_ee" if part == "robot" else "T_cam_target",
+            source=src,
+        )
+    if fmt == "camodocal":
+        import cv2
+
+        try:
+            fs = cv2.FileStorage(src, cv2.FILE_STORAGE_READ)
+        except (cv2.error, SystemError):  # truncated or malformed
+            raise InputError(f"{p}: not a readable OpenCV FileStorage file (truncated?)") from None
+        try:
+            n_node = fs.getNode("frameCount")
+            if n_node.empty():
+                raise InputError(f"{p}: no frameCount (not a CamOdoCal TransformPairsInput file)")
+            if part not in ("T1", "T2"):
+                raise InputError(
+                    f"{p}: a CamOdoCal pair file holds two pose sets; choose --part T1 or --part T2"
+                )
+            n = int(n_node.real())
+            mats: list[np.ndarray] = []
+            for i in range(n):
+                m = fs.getNode(f"{part}_{i}").mat()
+                if m is None or m.shape != (4, 4):
+                    raise InputError(f"{p}: {part}_{i} missing or not 4x4 (file truncated?)")
+                mats.append(check_transform(m, source=f"{src}, {part}_{i}"))
+        finally:
+            fs.release()
+        return PoseTable(np.array(mats), tuple(f"{i:02d}" for i in range(n)), part, source=src)
+    rows = _numeric_lines(p)
+    if fmt == "tum":
+        bad = [ln for ln, v in rows if len(v) != 8]
+        if bad:
+            raise InputError(
+                f"{p}: line {bad[0]}: TUM poses have 8 numbers (timestamp tx ty tz qx qy qz qw)"
+            )
+        from calibkit.geometry import check_quaternion_xyzw
+
+        T = np.array(
+            [
+                transform_from_quat_xyzw(v[1:4], check_quaternion_xyzw(v[4:], source=f"{src}:{ln}"))
+                for ln, v in rows
+            ]
+        )
+        ids = tuple(f"{v[0]:.6f}" for _, v in rows)  # seconds, µs resolution
+        return PoseTable(T, ids, source=src)
+    if fmt == "kitti":
+        bad = [ln for ln, v in rows if len(v) != 12]
+        if bad:
+            raise InputError(
+                f"{p}: line {bad[0]}: KITTI poses have 12 numbers (3x4 [R | t] row-major)"
+            )
+        T = np.tile(np.eye(4), (len(rows), 1, 1))
+        T[:, :3, :] = np.array([v for _, v in rows]).reshape(-1, 3, 4)
+        for (ln, _), M in zip(rows, T, strict=True):
+            check_transform(M, source=f"{src}:{ln}")
+        return PoseTable(T, tuple(str(i) for i in range(len(T))), source=src)
+    if fmt == "matrix4x4":
+        if all(len(v) == 16 for _, v in rows):
+            M = np.array([v for _, v in rows]).reshape(-1, 4, 4)
+            lines = [ln for ln, _ in rows]
+        elif all(len(v) == 4 for _, v in rows) and len(rows) % 4 == 0:
+            M = np.array([v for _, v in rows]).reshape(-1, 4, 4)
+            lines = [rows[4 * k][0] for k in range(len(M))]
+        else:
+            raise InputError(
+                f"{p}: 4x4 matrices are 16 numbers per line or blocks of 4 lines of 4 numbers (line counts do not fit)"
+            )
+        for ln, Mi in zip(lines, M, strict=True):
+            if not np.allclose(Mi[3], [0, 0, 0, 1], atol=1e-9):
+                raise InputError(
+                    f"{p}: matrix at line {ln}: last row is {Mi[3].tolist()}, not [0, 0, 0, 1]"
+                )
+            check_transform(Mi, source=f"{src}:{ln}")
+        return PoseTable(M, tuple(str(i) for i in range(len(M))), source=src)
+    raise InputError(f"unknown pose format {fmt!r}; use one of csv, {', '.join(POSE_FILE_FORMATS)}")
+
+
+def write_pose_file(path: str | os.PathLike[str], table: Any, fmt: str) -> None:
+    """Write a pose table as ``tum`` (ids must be timestamps), ``kitti``, ``matrix4x4`` (blocks
+    of 4 lines) or ``visp-pose`` (exactly one pose; θu). The MoveIt and CamOdoCal pair files
+    are read-only here (they pair two pose sets)."""
+    from calibkit.geometry import quat_xyzw_from_matrix, rotvec_from_matrix
+    from calibkit.io import atomic_write
+
+    T = np.asarray(table.T, float).reshape(-1, 4, 4)
+    p = Path(path)
+    if fmt == "tum":
+        try:
+            ts = [float(i) for i in table.ids] if table.ids is not None else None
+        except ValueError:
+            ts = None
+        if ts is None:
+            raise InputError(
+                f"{p}: TUM files need a timestamp per pose; the table's ids are not numbers (give a CSV whose id column holds the times in s)"
+            )
+        q = quat_xyzw_from_matrix(T[:, :3, :3])
+        with atomic_write(p) as fh:
+            fh.write(
+                "# timestamp tx ty tz qx qy qz qw  (TUM; metres, quaternion [x, y, z, w]; written by calibkit)\n"
+            )
+            for t, M, qq in zip(ts, T, q, strict=True):
+                fh.write(f"{t:.6f} " + " ".join(f"{v:.12g}" for v in (*M[:3, 3], *qq)) + "\n")
+    elif fmt == "kitti":
+        with atomic_write(p) as fh:
+            for M in T:
+                fh.write(" ".join(f"{v:.12e}" for v in M[:3, :].ravel()) + "\n")
+    elif fmt == "matrix4x4":
+        with atomic_write(p) as fh:
+            fh.write(
+                "# 4x4 homogeneous transforms, metres, one block of 4 rows per pose (written by calibkit)\n"
+            )
+            for M in T:
+                fh.write("\n".join(" ".join(f"{v: .12g}" for v in row) for row in M) + "\n\n")
+    elif fmt == "visp-pose":
+        if len(T) != 1:
+            raise InputError(
+                f"{p}: a ViSP vpPoseVector file holds one pose; the table has {len(T)} (write them one per file)"
+            )
+        v = [float(x) for x in (*T[0, :3, 3], *rotvec_from_matrix(T[0, :3, :3]))]
+        with atomic_write(p) as fh:
+            fh.write("rows: 6\ncols: 1\ndata:\n" + "".join(f"  - [{x!r}]\n" for x in v))
+    elif fmt in ("moveit-samples", "camodocal"):
+        raise InputError(
+            f"{fmt} files pair two pose sets; calibkit reads them but writes pose tables (CSV) instead"
+        )
+    else:
+        raise InputError(
+            f"unknown pose format {fmt!r}; use one of csv, tum, kitti, matrix4x4, visp-pose"
+        )

@@ -521,7 +521,7 @@ def _tracks(t: np.ndarray, frame: np.ndarray, p: np.ndarray, gate: float) -> np.
 
 
 def fuse_points(
-    frame: Sequence[str],
+    frame: Sequence[str] | np.ndarray,
     t_s: np.ndarray,
     p_cam: np.ndarray,
     T_base_cam_nominal: np.ndarray,

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import assert_one_line_error, run_cli
 
+from calibkit.camera import load_camera_document
 from calibkit.errors import InputError
 from calibkit.formats import EXPORT_FORMATS, export_transform, parse_export, read_visp_pose_vector
 from calibkit.geometry import make_transform, matrix_from_rotvec
@@ -204,3 +205,213 @@ def test_cli_convert_kalibr_and_mrcal(tmp_path):
         "cam1",
     )
     assert code == 2 and "fisheye" in err and not (tmp_path / "f.cameramodel").exists()
+
+
+# --------------------------------------------------------------------------- ViSP camera XML, trajectories
+
+VISP_TWO = """<?xml version="1.0"?>
+<root>
+  <camera><name>left</name><image_width>640</image_width><image_height>480</image_height>
+    <model><type>perspectiveProjWithoutDistortion</type><px>600</px><py>601</py><u0>320</u0><v0>240</v0></model>
+    <model><type>perspectiveProjWithDistortion</type><px>602.5</px><py>603.5</py><u0>321</u0><v0>239</v0><kud>-0.08</kud><kdu>0.083</kdu></model>
+  </camera>
+  <camera><name>right</name><image_width>640</image_width><image_height>480</image_height>
+    <model><type>perspectiveProjWithoutDistortion</type><px>610</px><py>611</py><u0>322</u0><v0>241</v0></model>
+  </camera>
+</root>
+"""
+
+
+def test_visp_camera_xml_shared(shared_datasets):
+    from calibkit.camera import load_camera
+
+    cam = load_camera(
+        shared_datasets / "visp_handeye_franka" / "data-eye-in-hand" / "franka_camera.xml"
+    )
+    assert (cam.width, cam.height) == (640, 480)
+    np.testing.assert_allclose(
+        [cam.fx, cam.fy, cam.cx, cam.cy],
+        [607.5931396484375, 607.574951171875, 323.46282958984375, 243.25529479980469],
+    )
+    assert np.all(cam.dist == 0)
+
+
+def test_visp_camera_xml_models_and_round_trip(tmp_path):
+    from calibkit.camera import CameraModel, load_camera, save_camera
+
+    f = tmp_path / "two.xml"
+    f.write_text(VISP_TWO)
+    code, _, err = run_cli("convert", str(f), str(tmp_path / "a.yaml"))
+    assert_one_line_error(code, err, "2 cameras", "left, right", "--camera-name")
+    left = load_camera_document(f, camera_name="left")[0]
+    assert (
+        left.fx == 602.5 and left.dist[0] == -0.08 and np.all(left.dist[1:] == 0)
+    )  # with-distortion model preferred
+    right = load_camera_document(f, camera_name="right")[0]
+    assert right.fx == 610 and np.all(right.dist == 0)
+    save_camera(tmp_path / "back.xml", left, fmt="visp")
+    back = load_camera(tmp_path / "back.xml")
+    np.testing.assert_allclose(back.K, left.K, atol=1e-12)
+    np.testing.assert_allclose(back.dist, left.dist, atol=1e-15)
+    # kdu: ViSP's distorted->undistorted approximation, fitted; close to -kud for a small kud
+    text = (tmp_path / "back.xml").read_text()
+    kdu = float(text.split("<kdu>")[1].split("<")[0])
+    assert 0.07 < kdu < 0.095
+    # lossy: k2 cannot be written
+    rich = CameraModel(
+        K=left.K, dist=np.array([-0.1, 0.02, 0, 0, 0]), model="plumb_bob", width=640, height=480
+    )
+    with pytest.raises(InputError, match="one radial term"):
+        save_camera(tmp_path / "x.xml", rich, fmt="visp")
+    assert not (tmp_path / "x.xml").exists()
+
+
+@pytest.mark.parametrize("fmt", ["tum", "kitti", "matrix4x4"])
+def test_trajectory_round_trips(tmp_path, rng, fmt):
+    from calibkit.formats import read_pose_file, write_pose_file
+    from calibkit.geometry import transform_from_rotvec
+    from calibkit.io import PoseTable
+
+    T = np.array([transform_from_rotvec(rng.normal(size=3), rng.normal(size=3)) for _ in range(7)])
+    tab = PoseTable(T, tuple(f"{1700000000 + 0.033 * k:.6f}" for k in range(7)))
+    write_pose_file(tmp_path / "t.txt", tab, fmt)
+    back = read_pose_file(tmp_path / "t.txt", fmt)
+    np.testing.assert_allclose(back.T, T, atol=1e-9)
+    if fmt == "tum":
+        assert back.ids == tab.ids
+    # through the CLI and the calibkit CSV, both ways
+    code, _, err = run_cli(
+        "convert", str(tmp_path / "t.txt"), str(tmp_path / "t.csv"), "--from", fmt
+    )
+    assert code == 0, err
+    code, _, err = run_cli("convert", str(tmp_path / "t.csv"), str(tmp_path / "u.txt"), "--to", fmt)
+    assert code == 0, err
+    np.testing.assert_allclose(read_pose_file(tmp_path / "u.txt", fmt).T, T, atol=1e-9)
+
+
+def test_visp_pose_vector_writer(tmp_path, shared_datasets):
+    from calibkit.formats import read_pose_file, write_pose_file
+
+    src = shared_datasets / "visp_handeye_franka" / "data-eye-in-hand" / "franka_pose_rPe_3.yaml"
+    tab = read_pose_file(src, "visp-pose")
+    write_pose_file(tmp_path / "p.yaml", tab, "visp-pose")
+    np.testing.assert_allclose(read_visp_pose_vector(tmp_path / "p.yaml"), tab.T[0], atol=1e-12)
+    assert "np.float64" not in (tmp_path / "p.yaml").read_text()
+    code, _, err = run_cli("convert", str(src), str(tmp_path / "p.csv"))
+    assert code == 0, err
+
+
+def test_moveit_and_camodocal_files(shared_datasets, tmp_path):
+    import json
+
+    import cv2
+
+    from calibkit.formats import read_pose_file
+
+    mv = shared_datasets / "moveit_calibration_handeye" / "pose_samples.json"
+    raw = np.array(json.loads(mv.read_text()))
+    for part, k in (("robot", 0), ("target", 1)):
+        tab = read_pose_file(mv, "moveit-samples", part=part)
+        np.testing.assert_allclose(tab.T, raw[:, k], atol=1e-12)
+    code, _, err = run_cli("convert", str(mv), str(tmp_path / "m.csv"))
+    assert_one_line_error(code, err, "--part robot", "--part target")
+    cd = shared_datasets / "camodocal_handeye_pairs" / "TransformPairsInput.yml"
+    t2 = read_pose_file(cd, "camodocal", part="T2")
+    fs = cv2.FileStorage(str(cd), cv2.FILE_STORAGE_READ)
+    np.testing.assert_allclose(t2.T[5], fs.getNode("T2_5").mat(), atol=1e-12)
+    assert len(t2) == int(fs.getNode("frameCount").real())
+    fs.release()
+    code, _, err = run_cli("convert", str(cd), str(tmp_path / "c.csv"), "--part", "T1")
+    assert code == 0, err
+
+
+def test_opencv_shared_files_read(shared_datasets):
+    """The OpenCV sample intrinsics (FileStorage YAML) read with their published values;
+    the stereo image list (XML) is not a camera and says so."""
+    from calibkit.camera import load_camera
+
+    d = shared_datasets / "opencv_chessboard_left_right"
+    cam = load_camera(d / "left_intrinsics.yml")
+    assert cam.fx == pytest.approx(535.91573396163199) and cam.cy == pytest.approx(
+        235.57082909788173
+    )
+    assert cam.dist[4] == pytest.approx(0.23839153080878486)
+    code, _, err = run_cli("convert", str(d / "stereo_calib.xml"), "/tmp/never.yaml")
+    assert code == 2 and "Traceback" not in err
+
+
+def test_pose_files_bad_input(tmp_path):
+    from calibkit.formats import read_pose_file
+
+    f = tmp_path / "k.txt"
+    f.write_text("1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1\n")  # truncated second line
+    with pytest.raises(InputError, match="line 2: KITTI poses have 12 numbers"):
+        read_pose_file(f, "kitti")
+    code, _, err = run_cli("convert", str(f), str(tmp_path / "k.csv"))
+    assert_one_line_error(code, err, "TUM, KITTI or 4x4", "--from")
+    code, _, err = run_cli("convert", str(f), str(tmp_path / "k.csv"), "--from", "bogus")
+    assert code == 2 and "Traceback" not in err
+    g = tmp_path / "m.txt"
+    g.write_text("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 1 1\n")
+    with pytest.raises(InputError, match="last row"):
+        read_pose_file(g, "matrix4x4")
+
+
+_EXT = {
+    "ros": ".yaml",
+    "opencv": ".xml",
+    "json": ".json",
+    "realsense": ".json",
+    "kalibr": ".yaml",
+    "mrcal": ".cameramodel",
+    "visp": ".xml",
+}
+
+
+@pytest.mark.parametrize("model", ["k1_only", "plumb_bob", "rational", "fisheye"])
+@pytest.mark.parametrize("fmt", list(_EXT))
+def test_camera_format_round_trips_or_refuses(tmp_path, fmt, model):
+    """Every camera format either reproduces the model exactly (so any pair of formats that
+    can hold it converts without loss) or refuses with a reason and writes nothing."""
+    from calibkit.camera import CameraModel, load_camera, save_camera
+
+    dist = {
+        "k1_only": [-0.09, 0, 0, 0, 0],
+        "plumb_bob": [-0.11, 0.07, 3e-4, -2e-4, -0.01],
+        "rational": [-0.3, 0.1, 1e-4, 2e-4, 0.01, -0.05, 0.02, 0.003],
+        "fisheye": [0.02, -0.01, 0.003, -0.0005],
+    }[model]
+    cam = CameraModel(
+        K=np.array([[612.25, 0, 321.5], [0, 611.75, 238.25], [0, 0, 1]]),
+        dist=np.array(dist), model="fisheye" if model == "fisheye" else ("rational" if model == "rational" else "plumb_bob"),
+        width=640, height=480, name="cam0",
+    )  # fmt: skip
+    out = tmp_path / f"c{_EXT[fmt]}"
+    try:
+        save_camera(out, cam, fmt=fmt)
+    except InputError as exc:
+        assert not out.exists() and len(str(exc)) > 20
+        assert (fmt, model) in {
+            ("visp", "plumb_bob"), ("visp", "rational"), ("visp", "fisheye"),
+            ("kalibr", "rational"), ("kalibr", "plumb_bob"), ("mrcal", "fisheye"), ("realsense", "rational"), ("realsense", "fisheye"),
+        }, (fmt, model, str(exc))  # fmt: skip
+        return
+    back = load_camera(out, fmt=fmt)
+    assert back.model == cam.model and (back.width, back.height) == (640, 480)
+    np.testing.assert_allclose(back.K, cam.K, atol=1e-9)
+    np.testing.assert_allclose(back.dist, cam.dist, atol=1e-12)
+
+
+@pytest.mark.parametrize("fmt", list(_EXT))
+def test_truncated_camera_files_are_clear_errors(tmp_path, fmt):
+    from calibkit.camera import CameraModel, save_camera
+
+    cam = CameraModel(K=np.array([[600.0, 0, 320], [0, 600, 240], [0, 0, 1]]), dist=np.array([-0.05, 0, 0, 0, 0]),
+                      model="plumb_bob", width=640, height=480, name="cam0")  # fmt: skip
+    good = tmp_path / f"c{_EXT[fmt]}"
+    save_camera(good, cam, fmt=fmt)
+    text = good.read_text()
+    cut = tmp_path / f"cut{_EXT[fmt]}"
+    cut.write_text(text[: len(text) // 2])
+    code, _, err = run_cli("convert", str(cut), str(tmp_path / "o.yaml"), "--from", fmt)
+    assert_one_line_error(code, err, str(cut))
