@@ -99,9 +99,9 @@ def convert(
     from calibkit.formats import POSE_FILE_FORMATS
 
     src_pose = _pose_format(src, from_)
-    dst_pose = _pose_format(
-        dst, to if to not in ("quat", "matrix", "euler") else "csv", output=True
-    )
+    to_fmt = to if to not in ("quat", "matrix", "euler") else "csv"
+    is_pose_out = to_fmt in ("csv", *POSE_FILE_FORMATS) or dst.suffix.lower() == ".csv"
+    dst_pose = _pose_format(dst, to_fmt, output=True) if (src_pose or is_pose_out) else None
     if src_pose or dst_pose:
         from calibkit.formats import read_pose_file, write_pose_file
         from calibkit.io import POSE_FORMS, read_poses_csv, write_poses_csv
