@@ -380,3 +380,133 @@ def evaluate_dataset(
         "rejected boxes (too little depth) and missed objects are counted in the detection table, not in the error statistics"
     )
     return data
+
+
+def evaluate_stream(
+    dataset: str | os.PathLike[str],
+    methods: Sequence[str],
+    *,
+    camera: Any = None,
+    T_ee_cam: np.ndarray | None = None,
+    radius_m: float = 0.0375,
+    fusion: Any = None,
+    progress: Any = None,
+) -> ErrorData:
+    """Localise every frame of a vibrating stream (``calibkit synth scene --vibration``)
+    with each method, fuse the points with the IMU (:func:`calibkit.fusion.fuse_points`)
+    and compare every stage with the truth in the base frame. Group columns: ``method``
+    and ``stage`` (raw, window, imu-window, kalman). Without ``T_ee_cam`` the dataset's
+    true mount is used (a note says so)."""
+    import pandas as pd
+
+    from calibkit.camera import load_camera
+    from calibkit.detectors import read_yolo_labels
+    from calibkit.fusion import (
+        FusionParams,
+        fuse_points,
+        read_imu_csv,
+        read_transform_file,
+        sliding_window,
+    )
+    from calibkit.io import read_csv_table, read_poses_csv, read_yaml
+    from calibkit.localize import depth_files, locate_boxes, read_depth
+
+    root = Path(dataset)
+    notes = []
+    cam = camera if camera is not None else load_camera(root / "camera.yaml")
+    if T_ee_cam is None:
+        T_ee_cam = np.array(read_yaml(root / "handeye_truth.yaml")["T_ee_cam"]["matrix"], float)
+        notes.append("frame chain through the dataset's true T_ee_cam (no --handeye given)")
+    tt = read_csv_table(root / "truth.csv")
+    tb = read_csv_table(root / "boxes.csv")
+    truth_base = {(f, int(k)): (tg, p) for f, k, tg, p in zip(
+        tt.column("frame"), tt.column("box"), tt.column("target"), tt.floats(["x_base_m", "y_base_m", "z_base_m"]), strict=True)}  # fmt: skip
+    true_boxes: dict[str, dict[int, np.ndarray]] = {}
+    for f, k, b in zip(
+        tb.column("frame"), tb.column("box"), tb.floats(["x0", "y0", "x1", "y1"]), strict=True
+    ):
+        true_boxes.setdefault(f, {})[int(k)] = b
+    ft = read_csv_table(root / "frames.csv")
+    t_of = dict(zip(ft.column("frame"), ft.floats(["t_s"]).ravel(), strict=True))
+    robot = read_poses_csv(root / "robot_poses.csv", name="T_base_ee").by_id()
+    imu = read_imu_csv(root / "imu.csv")
+    T_imu_cam = read_transform_file(root / "T_imu_cam.yaml", "T_imu_cam")
+    params = fusion if fusion is not None else FusionParams()
+    depths = depth_files(root / "depth")
+    frames = sorted(depths)
+    per: dict[str, dict[str, list[Any]]] = {
+        m: {k: [] for k in ("frame", "t", "p", "T", "target", "truth")} for m in methods
+    }
+    for fi, frame in enumerate(frames):
+        if progress is not None:
+            progress(fi, len(frames))
+        depth = read_depth(depths[frame], 0.001)
+        boxes = read_yolo_labels(root / "labels" / f"{frame}.txt", cam.size)
+        tk = sorted(true_boxes.get(frame, {}))
+        pairs = match_boxes(
+            np.array([b.as_array() for b in boxes]).reshape(-1, 4),
+            np.array([true_boxes[frame][k] for k in tk]).reshape(-1, 4),
+        )
+        Tn = robot[frame] @ T_ee_cam
+        for m in methods:
+            located = locate_boxes(cam, depth, boxes, m, radius_m=radius_m)
+            for i_det, j_true in pairs:
+                r = located[i_det]
+                target, p_true = truth_base[(frame, tk[j_true])]
+                d = per[m]
+                d["frame"].append(frame)
+                d["t"].append(t_of[frame])
+                d["p"].append(r.p_cam if r.status == "ok" else np.full(3, np.nan))
+                d["T"].append(Tn)
+                d["target"].append(target)
+                d["truth"].append(p_true)
+    if progress is not None:
+        progress(len(frames), len(frames))
+    rows = []
+    for m in methods:
+        d = per[m]
+        if not d["frame"]:
+            continue
+        order = np.argsort(np.asarray(d["t"]), kind="stable")
+
+        def pick(k: str, d: dict[str, list[Any]] = d, order: np.ndarray = order) -> list[Any]:
+            return [d[k][i] for i in order]
+
+        fr, t, P, T, tg, tru = (
+            pick("frame"),
+            np.asarray(pick("t")),
+            np.array(pick("p")),
+            np.array(pick("T")),
+            pick("target"),
+            np.array(pick("truth")),
+        )
+        df = fuse_points(fr, t, P, T, imu=imu, T_imu_cam=T_imu_cam, params=params)
+        raw = df[["raw_x_m", "raw_y_m", "raw_z_m"]].to_numpy()
+        uni = np.full_like(raw, np.nan)
+        for trk in np.unique(df["track"][df["track"] >= 0]):
+            idx = np.flatnonzero(df["track"].to_numpy() == trk)
+            uni[idx], _ = sliding_window(raw[idx], None, params.window)
+        stages = {
+            "raw": raw,
+            "window": uni,
+            "imu-window": df[["win_x_m", "win_y_m", "win_z_m"]].to_numpy(),
+        }
+        if "kf_x_m" in df.columns:
+            stages["kalman"] = df[["kf_x_m", "kf_y_m", "kf_z_m"]].to_numpy()
+        for stage, S in stages.items():
+            for i in np.flatnonzero(np.isfinite(S).all(axis=1)):
+                rows.append({"method": m, "stage": stage, "frame": fr[i], "t_s": float(t[i]), "target": tg[i],
+                             **dict(zip(TRUTH, tru[i], strict=True)), **dict(zip(PRED, S[i], strict=True))})  # fmt: skip
+    if not rows:
+        raise InputError(f"{root}: no object was located in the stream (nothing to evaluate)")
+    out = pd.DataFrame(rows)
+    out["method"] = pd.Categorical(out["method"], categories=list(methods), ordered=True)
+    out["stage"] = pd.Categorical(
+        out["stage"], categories=["raw", "window", "imu-window", "kalman"], ordered=True
+    )
+    data = ErrorData(df=out, source=str(root), frame="base")
+    data.notes.append(
+        "a vibrating stream: per-frame points (raw), a uniform window, the IMU-weighted window and the Kalman filter, against the static targets"
+    )
+    data.notes.extend(notes)
+    return data

@@ -488,6 +488,7 @@ def error_report(
     command: str = "",
     rerun_path: Path | None = None,
     verdict_by: Sequence[str] | None = None,
+    verdict_where: dict[str, str] | None = None,
     n_boot: int = 1000,
     seed: int = 0,
 ) -> dict[str, Any]:
@@ -501,7 +502,8 @@ def error_report(
 
     ``limits_mm`` = ``{"rmse": {"x": 1.0, …}, "mae": {…}}`` gives the verdict: every group
     of ``verdict_by`` (default: all of ``by``; ``[]``: the overall rows) must be at or
-    below its limit. Returns a summary: the metrics table (mm), the checks and ``passed``.
+    below its limit; ``verdict_where`` keeps only the groups with those values (e.g. the
+    final ``stage``). Returns a summary: the metrics table (mm), the checks and ``passed``.
     """
     import json
 
@@ -527,6 +529,12 @@ def error_report(
         by=list(by) if verdict_by is None else list(verdict_by),
         group_cols=by,
     )
+    if verdict_where:
+        checks = [
+            c
+            for c in checks
+            if all(f"{k}={v}" in c.group.split(", ") for k, v in verdict_where.items())
+        ]
     passed = all(c.passed for c in checks)
     table = _mm_columns(table_m)
 

@@ -275,3 +275,37 @@ def test_fuse_cli_bad_input(vib: Path, tmp_path: Path) -> None:
     )
     assert_one_line_error(code, err, "not monotonic")
     assert not Path(out).exists()
+
+
+def test_evaluate_rendered_stream(tmp_path: Path) -> None:
+    """The whole chain on rendered RGB-D frames: localise (sphere) -> fuse -> stage errors."""
+    import csv
+
+    d = tmp_path / "s"
+    code, _, err = run_cli(
+        "synth",
+        "scene",
+        "--out",
+        str(d),
+        "--vibration",
+        "severe",
+        "--duration",
+        "1.5",
+        "--objects",
+        "2",
+        "--seed",
+        "1",
+    )
+    assert code == 0, err
+    code, out, err = run_cli(
+        "evaluate", str(d), "--method", "sphere", "-o", str(tmp_path / "r"), "--max-rmse-mm", "3d=8"
+    )
+    assert code == 0, err + out
+    with open(tmp_path / "r" / "metrics.csv", newline="") as fh:
+        m = {
+            r["stage"]: float(r["rmse_mm"])
+            for r in csv.DictReader(fh)
+            if r["method"] == "sphere" and r["axis"] == "3d"
+        }
+    assert m["raw"] > 2 * m["imu-window"] and m["kalman"] < 8.0, m
+    assert "sphere / kalman" in out and "verdict: PASS" in out

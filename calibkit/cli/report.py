@@ -80,6 +80,7 @@ def _write(
     *,
     by: list[str],
     verdict_by: list[str] | None = None,
+    verdict_where: dict[str, str] | None = None,
     target_col: str | None,
     object_size_mm: float | None,
     limits: dict[str, dict[str, float]],
@@ -97,6 +98,7 @@ def _write(
             tmp,
             by=by,
             verdict_by=verdict_by,
+            verdict_where=verdict_where,
             object_size_mm=object_size_mm,
             limits_mm=limits,
             target_col=target_col,
@@ -107,31 +109,33 @@ def _write(
     return summary
 
 
-def _print_summary(summary: dict[str, Any], by: list[str], out_dir: Path) -> None:
-    t = summary["table"]
-    if by:
-        import numpy as np
+def _print_summary(
+    summary: dict[str, Any], by: list[str], out_dir: Path, *, cross: bool = False
+) -> None:
+    """One line per group of ``by[0]`` (``cross``: per combination of all of ``by``)."""
+    import numpy as np
 
-        t = (
-            t[
-                np.all([t[c].astype(str) != "all" for c in by[:1]], axis=0)
-                & np.all([t[c].astype(str) == "all" for c in by[1:]], axis=0)
-            ]
-            if len(by) > 1
-            else t[t[by[0]].astype(str) != "all"]
-        )
+    t = summary["table"]
+    keys = list(by) if cross else by[:1]
+    if by:
+        t = t[
+            np.all([t[c].astype(str) != "all" for c in keys], axis=0)
+            & np.all(
+                [t[c].astype(str) == "all" for c in by if c not in keys] or [np.ones(len(t), bool)],
+                axis=0,
+            )
+        ]
     head = (
-        f"{'group':<24} {'n':>6} "
+        f"{'group':<30} {'n':>6} "
         + " ".join(f"{'RMSE ' + a:>9}" for a in ("x", "y", "z", "3D"))
         + f" {'MAE 3D':>9}  (mm)"
     )
     click.echo(head)
-    keys = by[:1]
-    for key, g in t.groupby(keys, sort=False) if keys else [("all", t)]:
+    for key, g in t.groupby(keys, sort=False, observed=True) if keys else [("all", t)]:
         r = {row["axis"]: row for _, row in g.iterrows()}
-        name = str(key[0] if isinstance(key, tuple) else key)
+        name = " / ".join(map(str, key)) if isinstance(key, tuple) else str(key)
         click.echo(
-            f"{name:<24} {int(r['x']['n']):>6} "
+            f"{name:<30} {int(r['x']['n']):>6} "
             + " ".join(f"{r[a]['rmse_mm']:>9.3f}" for a in ("x", "y", "z", "3d"))
             + f" {r['3d']['mae_mm']:>9.3f}"
         )
@@ -299,7 +303,9 @@ def evaluate(
 ) -> None:
     """Run detector + localisation (+ the frame chain) on a dataset with ground truth,
     several estimators side by side, and write the error report grouped by method and
-    occlusion level."""
+    occlusion level. On a vibrating stream (synth scene --vibration: imu.csv, frames.csv)
+    the points are also fused, and the report compares the stages (raw, window,
+    IMU-weighted window, Kalman) per method in the base frame."""
     import numpy as np
 
     from calibkit.camera import load_camera
@@ -310,7 +316,7 @@ def evaluate(
     T_ee_cam = None
     if handeye_path is not None:
         doc = read_yaml(handeye_path)
-        if not isinstance(doc, dict) or doc.get("kind") != "handeye":
+        if not isinstance(doc, dict) or doc.get("kind") not in ("handeye", "handeye_truth"):
             raise InputError(f"{handeye_path}: not a calibkit hand-eye result (kind: handeye)")
         if doc.get("setup") != "eye-in-hand":
             raise InputError(
@@ -327,29 +333,38 @@ def evaluate(
         bar.n = i
         bar.refresh()
 
-    data = evaluate_dataset(
-        dataset,
-        ms,
-        camera=cam,
-        T_ee_cam=T_ee_cam,
-        detector=detector,
-        truth=truth,
-        radius_m=radius_mm / 1000,
-        progress=progress,
-    )
+    stream = (Path(dataset) / "imu.csv").is_file() and (Path(dataset) / "frames.csv").is_file()
+    if stream:
+        from calibkit.evaluate import evaluate_stream
+
+        data = evaluate_stream(
+            dataset, ms, camera=cam, T_ee_cam=T_ee_cam, radius_m=radius_mm / 1000, progress=progress
+        )
+    else:
+        data = evaluate_dataset(
+            dataset,
+            ms,
+            camera=cam,
+            T_ee_cam=T_ee_cam,
+            detector=detector,
+            truth=truth,
+            radius_m=radius_mm / 1000,
+            progress=progress,
+        )
     bar.close()
-    by = ["method", "occlusion"]
+    by = ["method", "stage"] if stream else ["method", "occlusion"]
     summary = _write(
         data,
         out_dir,
         by=by,
-        verdict_by=["method"],
+        verdict_by=["method", "stage"] if stream else ["method"],
+        verdict_where={"stage": "kalman"} if stream else None,
         target_col=None,
         object_size_mm=object_size_mm,
         limits=_limits(max_rmse, max_mae, max_max),
         title=title or f"Localisation harness: {dataset.name}",
         rerun_path=rerun_path,
     )
-    _print_summary(summary, by, out_dir)
+    _print_summary(summary, by, out_dir, cross=stream)
     if not summary["passed"]:
         raise click.exceptions.Exit(3)
