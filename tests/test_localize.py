@@ -310,3 +310,55 @@ def test_cli_colour_detector_path(tmp_path):
         str(tmp_path / "q.csv"),
     )
     assert code == 2 and "exactly one of --boxes" in err
+
+
+def test_cli_tool_offset_frame(tmp_path):
+    """--tool-offset: the object in the TCP frame equals T_ee_tool⁻¹ · T_ee_cam · p_cam."""
+    import csv
+
+    import yaml
+    from conftest import assert_one_line_error, run_cli
+
+    d = tmp_path / "s"
+    code, _, err = run_cli(
+        "synth", "scene", "--out", str(d), "--frames", "2", "--eye-in-hand", "--seed", "2"
+    )
+    assert code == 0, err
+    truth = yaml.safe_load((d / "handeye_truth.yaml").read_text())
+    (d / "he.yaml").write_text(
+        yaml.safe_dump({"kind": "handeye", "setup": "eye-in-hand", "T_ee_cam": truth["T_ee_cam"]})
+    )
+    base = ["localize", "--camera", str(d / "camera.yaml"), "--depth", str(d / "depth"), "--boxes", str(d / "labels"),
+            "--handeye", str(d / "he.yaml"), "--robot-poses", str(d / "robot_poses.csv")]  # fmt: skip
+    code, _, err = run_cli(*base, "--tool-offset", "10,0,150", "-o", str(tmp_path / "p.csv"))
+    assert code == 0, err
+    T_ee_cam = np.array(truth["T_ee_cam"]["matrix"])
+    with open(tmp_path / "p.csv", newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["status"] == "ok"]
+    assert rows
+    for r in rows:
+        p_cam = np.array([float(r[f"{a}_cam_m"]) for a in "xyz"])
+        p_tool = np.array([float(r[f"{a}_tool_m"]) for a in "xyz"])
+        np.testing.assert_allclose(
+            p_tool, transform_points(T_ee_cam, p_cam) - [0.010, 0.0, 0.150], atol=2e-6
+        )
+    # a rotated tool from a YAML file
+    R = matrix_from_rotvec([0.0, 0.0, np.pi / 2])
+    (tmp_path / "tool.yaml").write_text(
+        yaml.safe_dump({"T_ee_tool": {"matrix": make_transform(R, [0, 0, 0.1]).tolist()}})
+    )
+    code, _, err = run_cli(
+        *base, "--tool-offset", str(tmp_path / "tool.yaml"), "-o", str(tmp_path / "q.csv")
+    )
+    assert code == 0, err
+    with open(tmp_path / "q.csv", newline="") as fh:
+        r = next(r for r in csv.DictReader(fh) if r["status"] == "ok")
+    p_ee = transform_points(T_ee_cam, np.array([float(r[f"{a}_cam_m"]) for a in "xyz"]))
+    np.testing.assert_allclose(
+        [float(r[f"{a}_tool_m"]) for a in "xyz"], R.T @ (p_ee - [0, 0, 0.1]), atol=2e-6
+    )
+    code, _, err = run_cli("localize", "--camera", str(d / "camera.yaml"), "--depth", str(d / "depth"),
+                           "--boxes", str(d / "labels"), "--tool-offset", "0,0,1", "-o", str(tmp_path / "x.csv"))  # fmt: skip
+    assert_one_line_error(code, err, "--tool-offset needs --handeye")
+    code, _, err = run_cli(*base, "--tool-offset", "1,2", "-o", str(tmp_path / "x.csv"))
+    assert_one_line_error(code, err, "x,y,z in mm")

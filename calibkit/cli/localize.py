@@ -17,6 +17,7 @@ Examples:
   calibkit localize --camera cam.yaml --depth scene/depth --rgb scene/rgb -o points.csv  # colour detector
   calibkit localize --camera cam.yaml --depth scene/depth --boxes scene/boxes.csv --method weighted_centroid -o p.csv
   calibkit localize ... --handeye handeye.yaml --robot-poses robot.csv -o points.csv   # eye-in-hand: base frame
+  calibkit localize ... --handeye he.yaml --robot-poses robot.csv --tool-offset 0,0,150 -o p.csv  # + TCP frame
 """
 )
 @click.option(
@@ -79,6 +80,13 @@ Examples:
     type=click.Path(dir_okay=False, path_type=Path),
     help="T_base_ee per frame (eye-in-hand), ids = frame stems.",
 )
+@click.option(
+    "--tool-offset",
+    metavar="FILE|X,Y,Z",
+    help="TCP of the tool: a YAML with T_ee_tool (matrix, or translation_m + quaternion_xyzw) or "
+    "x,y,z in mm along the flange axes; adds x_tool_m, y_tool_m, z_tool_m (the object in the TCP frame "
+    "at capture time). Needs --handeye and --robot-poses.",
+)
 @click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path))
 @click.option(
     "--rerun",
@@ -101,6 +109,7 @@ def localize(
     out,
     rerun_path,
     rgb_spec,
+    tool_offset,
 ) -> None:
     """Locate every detected box in 3D: camera frame, and the robot base frame when a
     hand-eye result is given. Boxes without enough depth, or outside the image, become
@@ -159,6 +168,15 @@ def localize(
             robot = rt.by_id()
     if rerun_path is not None and rerun_path.suffix != ".rrd":
         raise InputError(f"{rerun_path}: Rerun recordings end in .rrd")
+    T_ee_tool = None
+    if tool_offset is not None:
+        T_ee_tool = _tool_offset(tool_offset)
+        if handeye_path is None or robot_poses is None:
+            raise InputError(
+                "--tool-offset needs --handeye and --robot-poses (the flange pose at each frame)"
+            )
+        if robot is None:
+            robot = read_poses_csv(robot_poses, name="T_base_ee").by_id()
     rows = []
     rec_frames = []
     n_ok = 0
@@ -169,11 +187,17 @@ def localize(
                 f"{depths[frame]}: depth image is {depth.shape[1]}x{depth.shape[0]}, camera {camera_path} is {cam.width}x{cam.height}"
             )
         T = T_base_cam
+        if robot is not None and frame not in robot:
+            raise InputError(f"{robot_poses}: no robot pose for frame {frame}")
         if T_ee_cam is not None:
             assert robot is not None
-            if frame not in robot:
-                raise InputError(f"{robot_poses}: no robot pose for frame {frame}")
             T = robot[frame] @ T_ee_cam
+        T_tool_base = None
+        if T_ee_tool is not None:
+            from calibkit.geometry import invert_transform
+
+            assert robot is not None
+            T_tool_base = invert_transform(robot[frame] @ T_ee_tool)
         located = locate_boxes(
             cam,
             depth,
@@ -190,11 +214,16 @@ def localize(
             row = [frame, r.box, r.cls, *(f"{v:.6f}" if np.isfinite(v) else "" for v in r.p_cam)]
             if r.p_base is not None:
                 row += [f"{v:.6f}" if np.isfinite(v) else "" for v in r.p_base]
+            if T_tool_base is not None and r.p_base is not None:
+                pt = T_tool_base[:3, :3] @ r.p_base + T_tool_base[:3, 3]
+                row += [f"{v:.6f}" if np.isfinite(v) else "" for v in pt]
             rows.append([*row, f"{r.valid_ratio:.3f}", r.truth, r.status, r.reason])
         rec_frames.append((frame, np.array(pts_frame).reshape(-1, 3), T))
     header = ["frame", "box", "class", "x_cam_m", "y_cam_m", "z_cam_m"]
     if T_base_cam is not None or T_ee_cam is not None:
         header += ["x_base_m", "y_base_m", "z_base_m"]
+    if T_ee_tool is not None:
+        header += ["x_tool_m", "y_tool_m", "z_tool_m"]
     header += ["valid_ratio", "estimates", "status", "reason"]
     with atomic_write(out, newline="") as fh:
         w = csv.writer(fh)
@@ -207,6 +236,27 @@ def localize(
     click.echo(
         f"{len(rows)} boxes in {len(boxes)} frames: {n_ok} located, {len(rows) - n_ok} rejected; wrote {out}"
     )
+
+
+def _tool_offset(spec: str) -> np.ndarray:
+    """``T_ee_tool`` from a YAML file or ``x,y,z`` millimetres (no rotation)."""
+    p = Path(spec)
+    if p.suffix.lower() in (".yaml", ".yml") or p.is_file():
+        from calibkit.fusion import read_transform_file
+
+        if not p.is_file():
+            raise InputError(f"{p}: file not found")
+        return read_transform_file(p, "T_ee_tool")
+    parts = spec.split(",")
+    try:
+        xyz = [float(v) for v in parts]
+    except ValueError:
+        xyz = []
+    if len(xyz) != 3:
+        raise InputError(f"--tool-offset: expected a YAML file or x,y,z in mm, got {spec!r}")
+    T = np.eye(4)
+    T[:3, 3] = np.array(xyz) / 1000.0
+    return T
 
 
 @click.command(
