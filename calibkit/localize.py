@@ -282,8 +282,18 @@ def est_sphere(
     }  # region mean depth (regions are smooth)
     substantial = [lab for lab in big if sizes[lab] >= 0.1 * ok.sum()]
     if substantial:
+        # Background = far behind the nearest substantial surface *and* filling the box's
+        # corners (the box hugs the object, so its corners show what lies behind it); a
+        # fruit behind a neighbour's leaf is far too, but sits inside the box.
         z_near = min(meds[lab] for lab in substantial)
-        fg = [lab for lab in big if meds[lab] <= z_near + background_gap_m]
+        hh, ww = regions.shape
+        ch, cw = max(2, hh // 8), max(2, ww // 8)
+        corners = [regions[:ch, :cw], regions[:ch, -cw:], regions[-ch:, :cw], regions[-ch:, -cw:]]
+
+        def at_corners(lab: int) -> int:
+            return sum(bool(np.any(c == lab + 1)) for c in corners)
+
+        fg = [lab for lab in big if meds[lab] <= z_near + background_gap_m or at_corners(lab) < 2]
         big = fg or big
     # Fragments (a few dozen pixels fit any small sphere) are not candidates.
     if big:
