@@ -4,7 +4,7 @@ Baseline: a Python script doing what a hand-written calibration does — for eac
 findChessboardCorners + cornerSubPix, then calibrateCamera, and write K and dist
 (serial, no checks). calibkit additionally rejects outliers, computes covariances,
 5-fold cross-validation, coverage, a model check, and writes the full camera file;
-detection runs in parallel processes.
+detection runs in parallel threads.
 
 Two sets of 20 images of 1280x720 rendered by `calibkit synth intrinsics`: "clean"
 (flat background, fast detection) and "clutter" (cluttered scene, detection costs as in

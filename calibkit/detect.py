@@ -16,7 +16,7 @@
 Every image gets a sharpness figure, the edge width in pixels (≈ 2.5 σ of the
 blur); views above ``max_edge_width_px`` are rejected with that reason. Images
 that fail are listed with the reason, never silently dropped. Detection runs in
-parallel processes.
+parallel threads (OpenCV releases the GIL).
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from __future__ import annotations
 import glob
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -472,13 +471,6 @@ def detect_image(
     )
 
 
-def _detect_worker(
-    args: tuple[str, dict[str, Any], str, DetectOptions],
-) -> ViewObservation | DetectionFailure:
-    path, spec_dict, base_dir, opts = args
-    return detect_image(path, TargetSpec.from_dict(spec_dict, base_dir=base_dir), options=opts)
-
-
 def detect_images(
     images: Sequence[str | os.PathLike[str]],
     spec: TargetSpec,
@@ -487,12 +479,12 @@ def detect_images(
     n_jobs: int | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> DetectionResult:
-    """Detect the target in every image, in parallel processes.
+    """Detect the target in every image, in parallel threads.
 
     Parameters
     ----------
     n_jobs : int, optional
-        Worker processes (default: CPU count; 1 runs inline).
+        Worker threads (default: CPU count; 1 runs inline).
     progress : callable, optional
         Called with 1 after each image.
 
@@ -511,12 +503,14 @@ def detect_images(
             if progress:
                 progress(1)
     else:
-        import cv2  # noqa: F401  - loaded once here, inherited by the forked workers
+        # Threads, not processes: OpenCV's detectors release the GIL, and on this 2-core
+        # machine a process pool cost more to start and to return results through than it
+        # saved (20 images 1280x720: 0.95 s in processes, 0.23 s in threads, 0.28 s serial).
+        from concurrent.futures import ThreadPoolExecutor
 
-        args = [(p, spec.to_dict(), spec.source_dir, opts) for p in paths]
         results = []
-        with ProcessPoolExecutor(max_workers=min(n_jobs, len(paths))) as ex:
-            for r in ex.map(_detect_worker, args, chunksize=max(1, len(paths) // (4 * n_jobs))):
+        with ThreadPoolExecutor(max_workers=min(n_jobs, len(paths))) as ex:
+            for r in ex.map(lambda p: detect_image(p, spec, options=opts), paths):
                 results.append(r)
                 if progress:
                     progress(1)

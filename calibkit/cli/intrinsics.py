@@ -80,7 +80,7 @@ Examples:
     show_default=True,
     help="camera_name written to the file.",
 )
-@click.option("-j", "--jobs", type=int, default=0, help="Detection processes (0 = all cores).")
+@click.option("-j", "--jobs", type=int, default=0, help="Detection threads (0 = one per core).")
 @click.pass_obj
 def intrinsics(
     obj,
@@ -253,14 +253,7 @@ def target_show(spec_path: Path) -> None:
     click.echo(f"pattern size: {w * 1000:.1f} x {h * 1000:.1f} mm, {s.n_points} points")
 
 
-@click.group(
-    epilog="\b\nExamples:\n  calibkit synth intrinsics --out data/synth_cam\n  calibkit synth intrinsics --out data/hard --preset hard --seed 3"
-)
-def synth() -> None:
-    """Synthetic data with known ground truth."""
-
-
-@synth.command(
+@click.command(
     "intrinsics",
     epilog="\b\nExamples:\n  calibkit synth intrinsics --out data/synth_cam\n  calibkit synth intrinsics --out data/hard --preset hard --target targets/charuco_12x9_30mm_22mm_5x5_100.yaml",
 )
@@ -319,14 +312,3 @@ def synth_intrinsics(
             tmp, spec, np.random.default_rng(seed), preset=preset, n_views=n_views
         )
     click.echo(f"wrote {len(truth['views'])} views to {out_dir} (truth in {out_dir}/truth.yaml)")
-
-
-def _register_synth() -> None:
-    from calibkit.cli.handeye import synth_handeye
-    from calibkit.cli.localize import synth_scene
-
-    synth.add_command(synth_handeye)
-    synth.add_command(synth_scene)
-
-
-_register_synth()

@@ -71,7 +71,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "robot",
         "Robot tables: list, show, convert DH/MD-H, check vs URDF.",
     ),
-    "synth": ("calibkit.cli.intrinsics", "synth", "Synthetic data with known ground truth."),
+    "synth": ("calibkit.cli.synth", "synth", "Synthetic data with known ground truth."),
     "target": (
         "calibkit.cli.intrinsics",
         "target",
