@@ -9,9 +9,12 @@ calibkit: detect_images + calibrate with default options.
 Sets (calibkit.synthetic presets, seeded): "clean" (720p camera, good views) and "hard"
 (wide-angle lens needing k3, 3 defocused views, glare on 3, 6 boards partly out of frame,
 cluttered scenes). The figure is the mean |error| of fx, fy, cx, cy against the truth (px),
-averaged over the seeds. Targets: clean <= 1.0x the better OpenCV pipeline, hard <= 0.5x.
+averaged over the seeds, with the paired difference and its standard error (on clean sets
+every pipeline is at the noise floor, so the ratio alone is noisy), and the RMS distance of
+each pipeline's corners from the rendered truth. Targets: clean <= 1.0x the better OpenCV
+pipeline, hard <= 0.5x.
 
-Run: .venv/bin/python benchmarks/intrinsics_accuracy.py [--seeds 6]
+Run: .venv/bin/python benchmarks/intrinsics_accuracy.py [--seeds 12]  (6 seeds are too few: OpenCV failures are heavy-tailed)
 """
 
 from __future__ import annotations
@@ -36,10 +39,25 @@ SPEC = TargetSpec(
 )
 
 
-def opencv_pipeline(files: list[Path], sb: bool) -> np.ndarray | None:
+def corner_rms(cam: CameraModel, truth: dict, pts: dict[str, np.ndarray]) -> float:
+    """RMS distance (px) of detected corners from the true projections (nearest true corner)."""
+    from scipy.spatial import cKDTree
+
+    T = {v["name"]: np.array(v["T_cam_target"]) for v in truth["views"]}
+    P = np.zeros((54, 3))
+    P[:, :2] = np.mgrid[0:9, 0:6].T.reshape(-1, 2) * 0.025
+    d = []
+    for name, c in pts.items():
+        Tm = T[name]
+        d.append(cKDTree(cam.project(P @ Tm[:3, :3].T + Tm[:3, 3])).query(c)[0])
+    return float(np.sqrt(np.mean(np.concatenate(d) ** 2))) if d else float("nan")
+
+
+def opencv_pipeline(files: list[Path], sb: bool) -> tuple[np.ndarray | None, dict[str, np.ndarray]]:
     objp = np.zeros((54, 3), np.float32)
     objp[:, :2] = np.mgrid[0:9, 0:6].T.reshape(-1, 2) * 0.025
     obj, img, size = [], [], None
+    found: dict[str, np.ndarray] = {}
     for f in files:
         g = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
         size = g.shape[::-1]
@@ -60,31 +78,34 @@ def opencv_pipeline(files: list[Path], sb: bool) -> np.ndarray | None:
         if ok:
             obj.append(objp)
             img.append(c)
+            found[f.stem] = c.reshape(-1, 2).astype(float)
     if len(obj) < 3:
-        return None
+        return None, found
     _, K, _, _, _ = cv2.calibrateCamera(obj, img, size, None, None)
-    return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]])
+    return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]]), found
 
 
-def calibkit_pipeline(files: list[Path]) -> np.ndarray | None:
+def calibkit_pipeline(files: list[Path]) -> tuple[np.ndarray | None, dict[str, np.ndarray]]:
     det = detect_images(files, SPEC)
+    found = {v.name: v.image_points for v in det.views if len(v.image_points)}
     if det.image_size is None:
-        return None
+        return None, found
     try:
         res = calibrate(det.views, det.image_size)
     except CalibkitError:
-        return None
-    return res.params[:4].copy()
+        return None, found
+    return res.params[:4].copy(), found
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=6)
+    ap.add_argument("--seeds", type=int, default=12)
     ap.add_argument("--presets", default="clean,hard")
     args = ap.parse_args()
     print(__doc__.split("\n\n")[0])
     for preset in args.presets.split(","):
         errs: dict[str, list[float]] = {"opencv_classic": [], "opencv_sb": [], "calibkit": []}
+        crms: dict[str, list[float]] = {k: [] for k in errs}
         t0 = time.perf_counter()
         for seed in range(args.seeds):
             with tempfile.TemporaryDirectory() as d:
@@ -95,11 +116,12 @@ def main() -> None:
                 t = np.array([cam.fx, cam.fy, cam.cx, cam.cy])
                 files = list_images(Path(d) / "images")
                 for name in errs:
-                    est = (
+                    est, found = (
                         calibkit_pipeline(files)
                         if name == "calibkit"
                         else opencv_pipeline(files, sb=name == "opencv_sb")
                     )
+                    crms[name].append(corner_rms(cam, truth, found))
                     errs[name].append(
                         float(np.mean(np.abs(est - t))) if est is not None else float("nan")
                     )
@@ -115,7 +137,18 @@ def main() -> None:
             f"{preset}: mean |error| of fx, fy, cx, cy over {args.seeds} sets ({time.perf_counter() - t0:.0f} s)"
         )
         for k, v in mean.items():
-            print(f"  {k:15s} {v:8.3f} px   (failed sets: {failed[k]})")
+            print(
+                f"  {k:15s} {v:8.3f} px   (failed sets: {failed[k]}; corners vs rendered truth: "
+                f"RMS {np.nanmean(crms[k]):.4f} px over the views each pipeline kept)"
+            )
+        # paired differences: is calibkit's error different from the best OpenCV pipeline's?
+        bk = "opencv_classic" if mean["opencv_classic"] <= mean["opencv_sb"] else "opencv_sb"
+        dlt = np.array(errs["calibkit"]) - np.array(errs[bk])
+        dlt = dlt[np.isfinite(dlt)]
+        if len(dlt) > 1:
+            print(
+                f"  paired difference calibkit - {bk}: {dlt.mean():+.3f} ± {dlt.std(ddof=1) / np.sqrt(len(dlt)):.3f} px (mean ± SE)"
+            )
         target = 1.0 if preset == "clean" else 0.5
         ratio = mean["calibkit"] / best
         print(
