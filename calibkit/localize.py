@@ -256,7 +256,11 @@ def est_sphere(
     # Depth noise from second differences (they cancel the surface slope): var = 6 σ².
     d2 = np.abs(d[:, :-2] - 2 * d[:, 1:-1] + d[:, 2:])
     d2 = d2[np.isfinite(d2)]
-    sigma_z = 1.4826 * float(np.median(d2)) / np.sqrt(6) if d2.size else 0.003
+    sigma_z = (
+        1.4826 * float(np.partition(d2, d2.size // 2)[d2.size // 2]) / np.sqrt(6)
+        if d2.size
+        else 0.003
+    )
     gap = gap_m if gap_m is not None else max(0.006, 2 * np.sqrt(2) * sigma_z)
     jump = np.zeros(d.shape, dtype=bool)
     ju = ~(dz_u <= gap)  # NaN neighbours count as jumps
@@ -314,7 +318,7 @@ def est_sphere(
         c, r, noise = fit
         # The centre must project near the box and lie within a radius or two behind the surface.
         uv_c = camera.project(c[None])[0]
-        z_surf = float(np.median(P[:, 2]))
+        z_surf = float(np.partition(P[:, 2], len(P) // 2)[len(P) // 2])
         if not (
             np.all(np.isfinite(uv_c))
             and b[0] - 0.5 * W <= uv_c[0] <= b[2] + 0.5 * W
@@ -363,20 +367,21 @@ def _fit_sphere(
     P: np.ndarray, radius_m: float, s_r: float
 ) -> tuple[np.ndarray, float, float] | None:
     """Robust Gauss–Newton sphere fit with a radius prior; (centre, radius, residual σ) or None."""
-    med = np.median(P, axis=0)
+    h = len(P) // 2  # medians by partition: np.median's overhead dominated these small fits
+    med = np.partition(P, h, axis=0)[h]
     ray = med / np.linalg.norm(med)
     c = med + radius_m * ray
     r = radius_m
     diff = P - c
     dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     e = dist - r
-    noise = max(1.4826 * float(np.median(np.abs(e))), 1e-4)
+    noise = max(1.4826 * float(np.partition(np.abs(e), h)[h]), 1e-4)
     J = np.empty((len(P), 4))
     J[:, 3] = -1.0
-    for _ in range(10):
+    for _ in range(8):  # GN iterations; the fits that run out are non-fruit surfaces
         k = 2.0 * noise
         ae = np.abs(e)
-        w = np.where(ae <= k, 1.0, k / np.maximum(ae, 1e-12))
+        w = np.minimum(1.0, k / np.maximum(ae, 1e-12))
         J[:, :3] = -diff / np.maximum(dist, 1e-12)[:, None]
         Jw = J * w[:, None]
         A = Jw.T @ J
@@ -393,9 +398,9 @@ def _fit_sphere(
         e = dist - r
         # Huber-weighted RMS as the running scale (a median per iteration costs more than the step).
         noise = max(float(np.sqrt(np.sum(w * e * e) / np.sum(w))), 1e-4)
-        if step @ step < 1e-12:
+        if step @ step < (0.01 * noise) ** 2:  # 1 % of the noise: far below what matters
             break
-    noise = max(1.4826 * float(np.median(np.abs(e))), 1e-4)
+    noise = max(1.4826 * float(np.partition(np.abs(e), h)[h]), 1e-4)
     if not (np.isfinite(c).all() and 0 < r < 4 * radius_m):
         return None
     if np.dot(c, ray) < np.dot(med, ray):  # the centre lies behind the visible surface
