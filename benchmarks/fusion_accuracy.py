@@ -24,32 +24,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from calibkit.fusion import STAGES, ImuStream, fuse_points, stage_errors
-from calibkit.synthetic import vibration_points, vibration_stream
+from calibkit.fusion import STAGES, stage_errors
+from calibkit.synthetic import vibration_stage_errors
 
 ORDER = [name for name, pre in STAGES if pre != "comp"]
 
 
 def points_run(level: str, seed: int, duration: float, attitude: bool) -> pd.DataFrame:
-    rng = np.random.default_rng(seed)
-    st = vibration_stream(level, rng, duration_s=duration)
-    Tn = st["T_base_cam_nominal"]
-    target = (Tn[:3, :3] @ np.array([0.02, -0.01, 0.65]) + Tn[:3, 3])[None]
-    pts = vibration_points(st, target, rng)
-    i = st["imu"]
-    imu = ImuStream(i["t_s"], i["acc"], i["gyro"], i["quat_xyzw"] if attitude else None)
-    n = len(pts["t_s"])
-    df = fuse_points(
-        pts["frame"].astype(str),
-        pts["t_s"],
-        pts["p_cam"],
-        np.tile(Tn, (n, 1, 1)),
-        imu=imu,
-        T_imu_cam=st["T_imu_cam"],
+    return vibration_stage_errors(
+        level, np.random.default_rng(seed), duration_s=duration, attitude=attitude
     )
-    truth = pd.DataFrame({"frame": pts["frame"].astype(str), "target": pts["target"].astype(str)})
-    truth[["x", "y", "z"]] = pts["truth_base"]
-    return stage_errors(df, truth)
 
 
 def rendered_run(level: str, seed: int, duration: float) -> pd.DataFrame:

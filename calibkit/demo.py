@@ -211,28 +211,13 @@ def stage_report(*, out_dir: Path, seed: int, ctx: dict[str, Any]) -> str:
 def stage_fusion(*, out_dir: Path, seed: int, ctx: dict[str, Any]) -> str:
     """A 30 s stream from a severely vibrating eye-in-hand camera with a 200 Hz IMU: raw
     per-frame points vs the uniform window vs IMU compensation + adaptive window + Kalman."""
-    import pandas as pd
+    from calibkit.synthetic import vibration_stage_errors
 
-    from calibkit.fusion import ImuStream, fuse_points, stage_errors
-    from calibkit.synthetic import vibration_points, vibration_stream
-
-    rng = np.random.default_rng(seed + 11)
-    st = vibration_stream("severe", rng, duration_s=30.0)
-    Tn = st["T_base_cam_nominal"]
-    target = (Tn[:3, :3] @ np.array([0.02, -0.01, 0.65]) + Tn[:3, 3])[None]
-    pts = vibration_points(st, target, rng)
-    i = st["imu"]
-    n = len(pts["t_s"])
-    df = fuse_points(
-        pts["frame"].astype(str), pts["t_s"], pts["p_cam"], np.tile(Tn, (n, 1, 1)),
-        imu=ImuStream(i["t_s"], i["acc"], i["gyro"], i["quat_xyzw"]), T_imu_cam=st["T_imu_cam"],
-    )  # fmt: skip
-    truth = pd.DataFrame({"frame": pts["frame"].astype(str), "target": pts["target"].astype(str)})
-    truth[["x", "y", "z"]] = pts["truth_base"]
-    s = stage_errors(df, truth).set_index("stage")["rmse_mm"]
+    t = vibration_stage_errors("severe", np.random.default_rng(seed + 11), duration_s=30.0)
+    s = t.set_index("stage")["rmse_mm"]
     ctx["fusion"] = s
     return (
-        f"{n} frames: RMSE raw {s['raw per-frame (robot pose only)']:.1f} mm, window {s['sliding window (uniform)']:.1f} mm, "
+        f"{int(t['n'].iloc[0])} frames: RMSE raw {s['raw per-frame (robot pose only)']:.1f} mm, window {s['sliding window (uniform)']:.1f} mm, "
         f"IMU window {s['IMU-weighted window']:.1f} mm, + Kalman {s['IMU + window + Kalman']:.1f} mm"
     )
 

@@ -1278,3 +1278,36 @@ def make_vibration_dataset(
          "imu_clock_offset_s": imu_clock_offset_s, "targets_base_m": c_base.tolist(), "radii_m": radii.tolist()},
     )  # fmt: skip
     return {"frames": len(t), "targets": n_targets, "imu_samples": len(st["imu"]["t_s"])}
+
+
+def vibration_stage_errors(
+    level: str,
+    rng: np.random.Generator,
+    *,
+    duration_s: float = 20.0,
+    attitude: bool = True,
+    params: Any = None,
+) -> Any:
+    """A points-only vibrating stream (one static target 0.65 m ahead of the camera) fused
+    with :func:`calibkit.fusion.fuse_points` and scored by
+    :func:`calibkit.fusion.stage_errors` — the per-stage comparison used by the demo, the
+    accuracy benchmark and the tests. ``attitude=False`` drops the IMU's own attitude (the
+    gyro is integrated)."""
+    import pandas as pd
+
+    from calibkit.fusion import ImuStream, fuse_points, stage_errors
+
+    st = vibration_stream(level, rng, duration_s=duration_s)
+    Tn = st["T_base_cam_nominal"]
+    target = (Tn[:3, :3] @ np.array([0.02, -0.01, 0.65]) + Tn[:3, 3])[None]
+    pts = vibration_points(st, target, rng)
+    i = st["imu"]
+    imu = ImuStream(i["t_s"], i["acc"], i["gyro"], i["quat_xyzw"] if attitude else None)
+    n = len(pts["t_s"])
+    df = fuse_points(
+        pts["frame"].astype(str), pts["t_s"], pts["p_cam"], np.tile(Tn, (n, 1, 1)),
+        imu=imu, T_imu_cam=st["T_imu_cam"], params=params,
+    )  # fmt: skip
+    truth = pd.DataFrame({"frame": pts["frame"].astype(str), "target": pts["target"].astype(str)})
+    truth[["x", "y", "z"]] = pts["truth_base"]
+    return stage_errors(df, truth)

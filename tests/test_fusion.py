@@ -17,7 +17,6 @@ from calibkit.fusion import (
     fuse_points,
     read_imu_csv,
     sliding_window,
-    stage_errors,
 )
 from calibkit.synthetic import vibration_points, vibration_stream
 
@@ -65,38 +64,18 @@ def test_attitude_compensation_removes_rotational_jitter(attitude: bool) -> None
 @pytest.mark.parametrize("level", ["moderate", "severe"])
 def test_each_stage_beats_the_one_before(level: str) -> None:
     """raw > uniform window > IMU-weighted window > + Kalman, averaged over 3 seeds."""
+    from calibkit.synthetic import vibration_stage_errors
+
+    names = (
+        "raw per-frame (robot pose only)",
+        "sliding window (uniform)",
+        "IMU-weighted window",
+        "IMU + window + Kalman",
+    )
     res = []
     for seed in (5, 6, 7):
-        st, target, rng = _stream(level, seed)
-        pts = vibration_points(st, target, rng)
-        n = len(pts["t_s"])
-        Tn = np.tile(st["T_base_cam_nominal"], (n, 1, 1))
-        df = fuse_points(
-            pts["frame"].astype(str),
-            pts["t_s"],
-            pts["p_cam"],
-            Tn,
-            imu=_imu(st),
-            T_imu_cam=st["T_imu_cam"],
-        )
-        import pandas as pd
-
-        truth = pd.DataFrame(
-            {"frame": pts["frame"].astype(str), "target": pts["target"].astype(str)}
-        )
-        truth[["x", "y", "z"]] = pts["truth_base"]
-        s = stage_errors(df, truth).set_index("stage")
-        res.append(
-            [
-                s.loc[k, "rmse_mm"]
-                for k in (
-                    "raw per-frame (robot pose only)",
-                    "sliding window (uniform)",
-                    "IMU-weighted window",
-                    "IMU + window + Kalman",
-                )
-            ]
-        )
+        s = vibration_stage_errors(level, np.random.default_rng(seed)).set_index("stage")
+        res.append([s.loc[k, "rmse_mm"] for k in names])
     raw, uni, win, kf = np.mean(res, axis=0)
     assert raw > 2 * uni and uni > win > kf, (raw, uni, win, kf)
 
