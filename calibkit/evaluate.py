@@ -66,7 +66,8 @@ def _pick_columns(
 ) -> list[str]:
     if given is not None:
         if len(given) != 3:
-            raise InputError(f"--{stem}-cols needs three column names (x, y, z), got {len(given)}")
+            opt = "--truth-cols" if stem == "true" else "--pred-cols"
+            raise InputError(f"{opt} needs three column names (x, y, z), got {len(given)}")
         missing = [c for c in given if c not in header]
         if missing:
             raise InputError(

@@ -224,6 +224,10 @@ def test_fuse_cli_bad_input(vib: Path, tmp_path: Path) -> None:
     out = str(tmp_path / "f.csv")
     code, _, err = run_cli("fuse", "--points", str(vib / "points.csv"), "-o", out)
     assert_one_line_error(code, err, "need an IMU stream")
+    code, _, err = run_cli("fuse", "--points", str(vib / "points.csv"), "--imu", str(vib / "imu.csv"),
+                           "--T-imu-cam", str(vib / "T_imu_cam.yaml"), "--truth", str(vib / "truth.csv"), "-o", out)  # fmt: skip
+    assert_one_line_error(code, err, "--truth", "--handeye")
+    assert not Path(out).exists()
     code, _, err = run_cli(
         "fuse", "--points", str(vib / "points.csv"), "--imu", str(vib / "imu.csv"), "-o", out
     )

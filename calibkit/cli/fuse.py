@@ -176,6 +176,10 @@ def fuse(
 
     if rerun is not None and rerun.suffix != ".rrd":
         raise InputError(f"{rerun}: Rerun recordings end in .rrd")
+    if truth is not None and handeye is None:
+        raise InputError(
+            "--truth compares base-frame positions: give --handeye and --robot-poses too"
+        )
     tab = read_csv_table(points_path)
     need = ["frame", "x_cam_m", "y_cam_m", "z_cam_m"]
     missing = [c for c in need if c not in tab.header]
