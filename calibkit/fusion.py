@@ -728,3 +728,65 @@ def stage_errors(
             }
         )
     return pd.DataFrame(out)
+
+
+def estimate_time_offset(
+    t_s: np.ndarray,
+    p_cam: np.ndarray,
+    T_base_cam_nominal: np.ndarray,
+    imu: ImuStream,
+    T_imu_cam: np.ndarray,
+    *,
+    search_s: float = 0.5,
+    max_span_s: float = 60.0,
+    params: FusionParams | None = None,
+) -> tuple[float, float]:
+    """The IMU clock offset (``t_cam = t_imu + offset``) that best explains the jitter of
+    the points: the compensated points' scatter about their running mean is smallest when
+    the attitudes line up in time. Coarse grid over ±``search_s`` (5 ms), then a 0.5 ms
+    refinement, on the longest track within the first ``max_span_s`` seconds; the target
+    must be static or slow. Returns (offset s, residual scatter m)."""
+    P = params or FusionParams()
+    t = np.asarray(t_s, float)
+    pc_all = np.asarray(p_cam, float)
+    Tn_all = np.asarray(T_base_cam_nominal, float)
+    ok = np.isfinite(pc_all).all(axis=1) & (t <= t[0] + max_span_s)
+    # the longest track (several objects per frame: associate on the raw base points)
+    raw = np.einsum("nij,nj->ni", Tn_all[:, :3, :3], pc_all) + Tn_all[:, :3, 3]
+    raw[~ok] = np.nan
+    ids = _tracks(t, t.astype(object), raw, P.track_gate_m)
+    if (ids >= 0).any():
+        ok &= ids == np.bincount(ids[ids >= 0]).argmax()
+    t, pc, Tn = t[ok], pc_all[ok], Tn_all[ok]
+    if len(t) < 30:
+        raise InputError(
+            f"estimating the IMU time offset needs at least 30 located frames, got {len(t)}"
+        )
+    q = imu.quat_xyzw if imu.quat_xyzw is not None else attitude_from_imu(imu)
+    stream = ImuStream(imu.t_s, imu.acc, imu.gyro, q, imu.source)
+    R_ic = np.asarray(T_imu_cam)[:3, :3]
+
+    def scatter(off: float) -> float:
+        inside = (t >= imu.t_s[0] + off) & (t <= imu.t_s[-1] + off)
+        if inside.sum() < 0.5 * len(t):
+            return float("inf")
+        al = align_imu(stream, t[inside], time_offset_s=off, max_gap_s=P.max_gap_s)
+        comp, _ = compensate(
+            pc[inside],
+            Tn[inside],
+            al.R_world_imu,
+            R_ic,
+            t[inside],
+            reference_window_s=P.reference_window_s,
+        )
+        m, _ = sliding_window(comp, None, 15)
+        d = comp[7:] - m[7:]
+        d = d[np.isfinite(d).all(axis=1)]
+        return float(np.sqrt(np.mean(np.sum(d * d, axis=1)))) if len(d) else float("inf")
+
+    grid = np.arange(-search_s, search_s + 1e-9, 0.005)
+    vals = np.array([scatter(o) for o in grid])
+    best = float(grid[int(np.argmin(vals))])
+    fine = np.arange(best - 0.006, best + 0.006 + 1e-9, 0.0005)
+    fv = np.array([scatter(o) for o in fine])
+    return float(fine[int(np.argmin(fv))]), float(fv.min())

@@ -292,3 +292,32 @@ def test_evaluate_rendered_stream(tmp_path: Path) -> None:
         }
     assert m["raw"] > 2 * m["imu-window"] and m["kalman"] < 8.0, m
     assert "sphere / kalman" in out and "verdict: PASS" in out
+
+
+def test_time_offset_estimated_from_the_points(tmp_path: Path) -> None:
+    """An unknown IMU clock offset is recovered from the points' jitter (library and CLI)."""
+    from calibkit.fusion import estimate_time_offset
+
+    st, target, rng = _stream("moderate", 3, imu_clock_offset_s=-0.137)
+    pts = vibration_points(st, target, rng)
+    n = len(pts["t_s"])
+    off, _ = estimate_time_offset(
+        pts["t_s"],
+        pts["p_cam"],
+        np.tile(st["T_base_cam_nominal"], (n, 1, 1)),
+        _imu(st),
+        st["T_imu_cam"],
+    )
+    assert abs(off - (-0.137)) < 0.003
+    d = tmp_path / "v"
+    code, _, err = run_cli("synth", "scene", "--out", str(d), "--vibration", "moderate", "--duration", "15",
+                           "--points-only", "--imu-clock-offset", "0.12", "--no-attitude", "--objects", "2")  # fmt: skip
+    assert code == 0, err
+    code, out, err = run_cli("fuse", "--points", str(d / "points.csv"), "--imu", str(d / "imu.csv"), "--T-imu-cam",
+                             str(d / "T_imu_cam.yaml"), "--imu-time-offset", "auto", "-o", str(tmp_path / "f.csv"))  # fmt: skip
+    assert code == 0, err
+    est = float(out.split("estimated IMU time offset")[1].split()[0])
+    assert abs(est - 0.12) < 0.003
+    code, _, err = run_cli("fuse", "--points", str(d / "points.csv"), "--imu", str(d / "imu.csv"), "--T-imu-cam",
+                           str(d / "T_imu_cam.yaml"), "--imu-time-offset", "soon", "-o", str(tmp_path / "g.csv"))  # fmt: skip
+    assert_one_line_error(code, err, "--imu-time-offset", "'auto'")

@@ -44,10 +44,11 @@ Examples:
 @_opt_path("--robot-poses", "Nominal T_base_ee per frame (ids = frame names), with --handeye.")
 @click.option(
     "--imu-time-offset",
-    type=float,
-    default=0.0,
+    default="0",
     show_default=True,
-    help="Seconds added to IMU timestamps to put them on the camera clock.",
+    metavar="S|auto",
+    help="Seconds added to IMU timestamps to put them on the camera clock; 'auto' estimates it "
+    "(within ±0.5 s) from the jitter of the points.",
 )
 @click.option(
     "--max-imu-gap-ms",
@@ -248,9 +249,25 @@ def fuse(
 
         T_ic = invert_transform(read_transform_file(t_ee_imu, "T_ee_imu")) @ T_ee_cam
     stream = read_imu_csv(imu) if imu is not None else None
+    if imu_time_offset == "auto":
+        from calibkit.fusion import estimate_time_offset
+
+        if stream is None or T_ic is None:
+            raise InputError("--imu-time-offset auto needs --imu and --T-imu-cam")
+        offset, sc = estimate_time_offset(t, p_cam, Tn, stream, T_ic)
+        click.echo(
+            f"estimated IMU time offset {offset:+.4f} s (residual scatter {sc * 1000:.2f} mm)"
+        )
+    else:
+        try:
+            offset = float(imu_time_offset)
+        except ValueError:
+            raise InputError(
+                f"--imu-time-offset: expected seconds or 'auto', got {imu_time_offset!r}"
+            ) from None
     params = FusionParams(
         window=window, max_window=max(max_window, window), weights=weights, compensation=compensation,
-        filter=filter_, theta_a=theta_a, theta_w=theta_w, lam=lam, time_offset_s=imu_time_offset,
+        filter=filter_, theta_a=theta_a, theta_w=theta_w, lam=lam, time_offset_s=offset,
         max_gap_s=max_imu_gap_ms / 1000, q=q, r=r_mm / 1000, reset_after=reset_after,
     )  # fmt: skip
     df = fuse_points(frame, t, p_cam, Tn, imu=stream, T_imu_cam=T_ic, params=params)
