@@ -94,6 +94,15 @@ def calibkit_pipeline(files: list[Path]) -> tuple[np.ndarray | None, dict[str, n
         res = calibrate(det.views, det.image_size)
     except CalibkitError:
         return None, found
+    # the corners calibkit used: without the views and corners its outlier rejection removed
+    for v in res.rejected_views:
+        found.pop(v["name"], None)
+    bad: dict[str, set[int]] = {}
+    for c in res.rejected_corners:
+        bad.setdefault(c["view"], set()).add(int(c["id"]))
+    for v in det.views:
+        if v.name in found and v.name in bad:
+            found[v.name] = v.image_points[~np.isin(v.ids, list(bad[v.name]))]
     return res.params[:4].copy(), found
 
 
@@ -139,7 +148,7 @@ def main() -> None:
         for k, v in mean.items():
             print(
                 f"  {k:15s} {v:8.3f} px   (failed sets: {failed[k]}; corners vs rendered truth: "
-                f"RMS {np.nanmean(crms[k]):.4f} px over the views each pipeline kept)"
+                f"RMS {np.nanmean(crms[k]):.4f} px over the corners each pipeline used)"
             )
         # paired differences: is calibkit's error different from the best OpenCV pipeline's?
         bk = "opencv_classic" if mean["opencv_classic"] <= mean["opencv_sb"] else "opencv_sb"
