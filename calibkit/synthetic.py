@@ -576,9 +576,22 @@ def render_scene_frame(
             f"unknown occlusion level {occlusion!r}; use one of {', '.join(OCCLUSION_LEVELS)}"
         )
     W, H = camera.size
-    uu, vv = np.meshgrid(np.arange(W, dtype=float), np.arange(H, dtype=float))
-    xy = camera.undistort_normalized(camera._normalized_from_pixels(np.stack([uu, vv], axis=-1)))
+    xy = camera.normalized_grid  # cached per camera
     d = np.concatenate([xy, np.ones((H, W, 1))], axis=-1)  # rays with z = 1: hit depth = λ
+
+    def window(corners: np.ndarray) -> tuple[slice, slice]:
+        """Pixel window holding the projection of a convex body with these 3D corners
+        (5 px margin for distortion); the whole image when a corner does not project."""
+        if np.any(corners[:, 2] <= 1e-6):
+            return slice(0, H), slice(0, W)
+        uv = camera.project(corners)
+        if not np.all(np.isfinite(uv)):
+            return slice(0, H), slice(0, W)
+        x0, y0 = np.floor(uv.min(axis=0) - 5).astype(int)
+        x1, y1 = np.ceil(uv.max(axis=0) + 6).astype(int)
+        return slice(max(y0, 0), min(max(y1, 0), H)), slice(max(x0, 0), min(max(x1, 0), W))
+
+    cube = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
     dd = np.sum(d * d, axis=-1)
     depth = np.full((H, W), background_m)
     label = np.full((H, W), -1, dtype=int)  # -1 background, k sphere k, 1000+k occluder of k
@@ -604,14 +617,17 @@ def render_scene_frame(
         placed.append((uv, r_px))
         centres.append(c)
         radii.append(R)
+    wins = [window(c + R * cube) for c, R in zip(centres, radii, strict=True)]
     for k, (c, R) in enumerate(zip(centres, radii, strict=True)):
-        dc = d @ c
-        disc = dc**2 - dd * (c @ c - R * R)
+        ws = wins[k]
+        dw, ddw = d[ws], dd[ws]
+        dc = dw @ c
+        disc = dc**2 - ddw * (c @ c - R * R)
         hit = disc > 0
-        lam = np.where(hit, (dc - np.sqrt(np.maximum(disc, 0))) / dd, np.inf)
-        closer = hit & (lam < depth)
-        depth[closer] = lam[closer]
-        label[closer] = k
+        lam = np.where(hit, (dc - np.sqrt(np.maximum(disc, 0))) / ddw, np.inf)
+        closer = hit & (lam < depth[ws])
+        depth[ws][closer] = lam[closer]
+        label[ws][closer] = k
     occl = []
     lo, hi = OCCLUSION_LEVELS[occlusion]
     for k, (c, R) in enumerate(zip(centres, radii, strict=True)):
@@ -633,18 +649,20 @@ def render_scene_frame(
         off = 2 * R * s * np.array([np.cos(ang), np.sin(ang), 0.0])
         co = c * (z_o / c[2]) + off * (z_o / c[2])
         Ro = R * (z_o / c[2])
-        p = d * z_o
+        ws = window(co + Ro * np.array([[i, j, 0.0] for i in (-1, 1) for j in (-1, 1)]))
+        p = d[ws] * z_o
         inside = np.sum((p - co) ** 2, axis=-1) <= Ro**2
-        closer = inside & (z_o < depth)
-        depth[closer] = z_o
-        label[closer] = 1000 + k
+        closer = inside & (z_o < depth[ws])
+        depth[ws][closer] = z_o
+        label[ws][closer] = 1000 + k
         occl.append(target)
     # Measured occlusion fraction: hidden pixels of each sphere's full disc.
     occ_frac = []
     boxes = []
     for k, (c, R) in enumerate(zip(centres, radii, strict=True)):
-        dc = d @ c
-        full = dc**2 - dd * (c @ c - R * R) > 0
+        ws = wins[k]
+        dc = d[ws] @ c
+        full = dc**2 - dd[ws] * (c @ c - R * R) > 0
         vis = label == k
         occ_frac.append(float(1 - vis.sum() / max(full.sum(), 1)))
         if vis.sum() < 30:
