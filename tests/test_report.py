@@ -7,6 +7,7 @@ import json
 import math
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -208,6 +209,15 @@ def test_evaluate_methods_side_by_side(scene: Path, tmp_path: Path) -> None:
     assert rmse["sphere"] < 0.25 * rmse["weighted_centroid"] and rmse["sphere"] < 10.0
     assert {r["occlusion"] for r in m} == {"all", "none", "slight", "moderate", "severe"}
     assert (tmp_path / "r.rrd").stat().st_size > 0
+    rerun_cli = Path(sys.executable).parent / "rerun"
+    if rerun_cli.exists():  # the rerun-sdk's own loader accepts the recording
+        v = subprocess.run(
+            [str(rerun_cli), "rrd", "verify", str(tmp_path / "r.rrd")],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert v.returncode == 0, v.stderr
     md = (tmp_path / "r" / "report.md").read_text()
     assert "Detection counts" in md and "method** × **occlusion" in md
     # a limit on one method: pass; on all three: the naive ones fail
