@@ -409,14 +409,18 @@ def evaluate_stream(
         read_transform_file,
         sliding_window,
     )
-    from calibkit.io import read_csv_table, read_poses_csv, read_yaml
+    from calibkit.io import read_csv_table, read_poses_csv
     from calibkit.localize import depth_files, locate_boxes, read_depth
 
     root = Path(dataset)
     notes = []
     cam = camera if camera is not None else load_camera(root / "camera.yaml")
     if T_ee_cam is None:
-        T_ee_cam = np.array(read_yaml(root / "handeye_truth.yaml")["T_ee_cam"]["matrix"], float)
+        from calibkit.handeye import read_handeye_file
+
+        _, T_ee_cam, _ = read_handeye_file(
+            root / "handeye_truth.yaml", kinds=("handeye_truth",), setup="eye-in-hand"
+        )
         notes.append("frame chain through the dataset's true T_ee_cam (no --handeye given)")
     tt = read_csv_table(root / "truth.csv")
     tb = read_csv_table(root / "boxes.csv")

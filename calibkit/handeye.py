@@ -62,6 +62,7 @@ __all__ = [
     "Station",
     "calibrate_handeye",
     "diagnose_motions",
+    "read_handeye_file",
 ]
 
 log = logging.getLogger(__name__)
@@ -82,6 +83,44 @@ def frame_names(setup: str) -> tuple[str, str]:
     return (
         ("T_ee_cam", "T_base_target") if setup == "eye-in-hand" else ("T_base_cam", "T_ee_target")
     )
+
+
+def read_handeye_file(
+    path: Any,
+    *,
+    kinds: Sequence[str] = ("handeye",),
+    setup: str | None = None,
+    fixed: bool = False,
+) -> tuple[str, np.ndarray, dict[str, Any]]:
+    """Read a hand-eye result file: ``(setup, T, entry)`` with ``T`` the camera transform
+    (``T_ee_cam`` eye-in-hand, ``T_base_cam`` eye-to-hand) or, with ``fixed``, the board's
+    (``T_base_target`` / ``T_ee_target``), validated as a rigid transform; ``entry`` is its
+    mapping (frame names). ``kinds`` lists the accepted ``kind`` values; ``setup``, when
+    given, is required.
+    """
+    from calibkit.geometry import check_transform
+    from calibkit.io import read_yaml
+
+    doc = read_yaml(path)
+    if not isinstance(doc, dict) or doc.get("kind") not in kinds:
+        raise InputError(f"{path}: not a calibkit hand-eye result (kind: {' or '.join(kinds)})")
+    found = doc.get("setup")
+    if found not in SETUPS:
+        raise InputError(f"{path}: unknown setup {found!r}")
+    if setup is not None and found != setup:
+        raise InputError(f"{path}: expected an {setup} result, this one is {found}")
+    x_name, z_name = frame_names(found)
+    key = z_name if fixed else x_name
+    entry = doc.get(key)
+    if not isinstance(entry, dict) or "matrix" not in entry:
+        raise InputError(f"{path}: missing {key} (with its matrix)")
+    try:
+        M = np.array(entry["matrix"], dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{path}: {key} matrix is not numeric") from None
+    if M.shape != (4, 4):
+        raise InputError(f"{path}: {key} matrix must be 4x4, got {M.shape}")
+    return found, check_transform(M, source=f"{path}: {key}"), entry
 
 
 @dataclass(frozen=True)

@@ -362,3 +362,48 @@ def test_cli_tool_offset_frame(tmp_path):
     assert_one_line_error(code, err, "--tool-offset needs --handeye")
     code, _, err = run_cli(*base, "--tool-offset", "1,2", "-o", str(tmp_path / "x.csv"))
     assert_one_line_error(code, err, "x,y,z in mm")
+
+
+def test_cli_bad_handeye_files(tmp_path):
+    """Hand-eye files with a missing setup or transform are one-line errors in every command
+    that reads them (one reader: calibkit.handeye.read_handeye_file)."""
+    from conftest import assert_one_line_error, run_cli
+
+    d = tmp_path / "s"
+    assert run_cli("synth", "scene", "--out", str(d), "--frames", "1", "--eye-in-hand")[0] == 0
+    base = [
+        "--camera",
+        str(d / "camera.yaml"),
+        "--depth",
+        str(d / "depth"),
+        "--boxes",
+        str(d / "labels"),
+    ]
+    cases = {
+        "nosetup.yaml": (
+            "kind: handeye\nT_ee_cam: {matrix: [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}\n",
+            "unknown setup",
+        ),
+        "nomatrix.yaml": ("kind: handeye\nsetup: eye-in-hand\n", "missing T_ee_cam"),
+        "bent.yaml": (
+            "kind: handeye\nsetup: eye-in-hand\nT_ee_cam: {matrix: [[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}\n",
+            "T_ee_cam",
+        ),
+    }
+    for name, (text, needle) in cases.items():
+        (tmp_path / name).write_text(text)
+        code, _, err = run_cli("localize", *base, "--handeye", str(tmp_path / name), "--robot-poses",
+                               str(d / "robot_poses.csv"), "-o", str(tmp_path / "p.csv"))  # fmt: skip
+        assert_one_line_error(code, err, needle)
+        code, _, err = run_cli(
+            "evaluate",
+            str(d),
+            "--method",
+            "sphere",
+            "--handeye",
+            str(tmp_path / name),
+            "-o",
+            str(tmp_path / "r"),
+        )
+        assert_one_line_error(code, err, needle)
+    assert not (tmp_path / "p.csv").exists() and not (tmp_path / "r").exists()

@@ -6,8 +6,6 @@ from pathlib import Path
 
 import click
 
-from calibkit.errors import InputError
-
 
 @click.command(
     epilog="""\b
@@ -46,27 +44,13 @@ def export(
 ) -> None:
     """Print (or write) the hand-eye transform of RESULT for ROS 2, a URDF or MoveIt,
     with its parent and child frames named explicitly."""
-    import numpy as np
 
     from calibkit.formats import export_transform
-    from calibkit.geometry import check_transform
-    from calibkit.io import atomic_write, read_yaml
+    from calibkit.handeye import frame_names, read_handeye_file
+    from calibkit.io import atomic_write
 
-    doc = read_yaml(result)
-    if not isinstance(doc, dict) or doc.get("kind") != "handeye":
-        raise InputError(f"{result}: not a calibkit hand-eye result (kind: handeye)")
-    setup = doc.get("setup")
-    if setup not in ("eye-in-hand", "eye-to-hand"):
-        raise InputError(f"{result}: unknown setup {setup!r}")
-    key = (
-        ("T_base_target" if setup == "eye-in-hand" else "T_ee_target")
-        if fixed
-        else ("T_ee_cam" if setup == "eye-in-hand" else "T_base_cam")
-    )
-    if key not in doc:
-        raise InputError(f"{result}: missing {key}")
-    entry = doc[key]
-    T = check_transform(np.array(entry["matrix"], dtype=float), source=f"{result}: {key}")
+    setup, T, entry = read_handeye_file(result, fixed=fixed)
+    key = frame_names(setup)[1 if fixed else 0]
     p_default, c_default = key[2:].split("_", 1)
     text = export_transform(
         T,

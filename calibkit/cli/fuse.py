@@ -173,7 +173,7 @@ def fuse(
     compensation, an adaptive sliding window weighted by the IMU motion intensity, and a
     constant-velocity Kalman filter per track. Frames the IMU cannot cover are flagged."""
     from calibkit.fusion import FusionParams, fuse_points, read_imu_csv, read_transform_file
-    from calibkit.io import atomic_path, read_csv_table, read_poses_csv, read_yaml
+    from calibkit.io import atomic_path, read_csv_table, read_poses_csv
 
     if rerun is not None and rerun.suffix != ".rrd":
         raise InputError(f"{rerun}: Rerun recordings end in .rrd")
@@ -225,10 +225,11 @@ def fuse(
     frame_name = "cam"
     T_ee_cam = None
     if handeye is not None:
-        doc = read_yaml(handeye)
-        if not isinstance(doc, dict) or doc.get("setup") != "eye-in-hand" or "T_ee_cam" not in doc:
-            raise InputError(f"{handeye}: expected an eye-in-hand result with T_ee_cam")
-        T_ee_cam = np.array(doc["T_ee_cam"]["matrix"], float)
+        from calibkit.handeye import read_handeye_file
+
+        _, T_ee_cam, _ = read_handeye_file(
+            handeye, kinds=("handeye", "handeye_truth"), setup="eye-in-hand"
+        )
         if robot_poses is None:
             raise InputError("--handeye needs --robot-poses (nominal T_base_ee per frame)")
         rp = read_poses_csv(robot_poses, name="T_base_ee").by_id()

@@ -118,7 +118,7 @@ def localize(
 
     from calibkit.camera import load_camera
     from calibkit.detectors import read_boxes_csv, read_yolo_labels
-    from calibkit.io import atomic_write, read_poses_csv, read_yaml
+    from calibkit.io import atomic_write, read_poses_csv
     from calibkit.localize import depth_files, locate_boxes, read_depth
 
     cam = load_camera(camera_path)
@@ -153,13 +153,13 @@ def localize(
     T_ee_cam = None
     robot = None
     if handeye_path is not None:
-        doc = read_yaml(handeye_path)
-        if not isinstance(doc, dict) or doc.get("kind") != "handeye":
-            raise InputError(f"{handeye_path}: not a calibkit hand-eye result (kind: handeye)")
-        if doc["setup"] == "eye-to-hand":
-            T_base_cam = np.array(doc["T_base_cam"]["matrix"], float)
+        from calibkit.handeye import read_handeye_file
+
+        setup, T_he, _ = read_handeye_file(handeye_path)
+        if setup == "eye-to-hand":
+            T_base_cam = T_he
         else:
-            T_ee_cam = np.array(doc["T_ee_cam"]["matrix"], float)
+            T_ee_cam = T_he
             if robot_poses is None:
                 raise InputError(
                     "an eye-in-hand result needs --robot-poses (T_base_ee at every frame)"

@@ -306,23 +306,18 @@ def evaluate(
     occlusion level. On a vibrating stream (synth scene --vibration: imu.csv, frames.csv)
     the points are also fused, and the report compares the stages (raw, window,
     IMU-weighted window, Kalman) per method in the base frame."""
-    import numpy as np
 
     from calibkit.camera import load_camera
     from calibkit.evaluate import evaluate_dataset
-    from calibkit.io import read_yaml
 
     cam = load_camera(camera_path) if camera_path is not None else None
     T_ee_cam = None
     if handeye_path is not None:
-        doc = read_yaml(handeye_path)
-        if not isinstance(doc, dict) or doc.get("kind") not in ("handeye", "handeye_truth"):
-            raise InputError(f"{handeye_path}: not a calibkit hand-eye result (kind: handeye)")
-        if doc.get("setup") != "eye-in-hand":
-            raise InputError(
-                f"{handeye_path}: evaluate takes an eye-in-hand result (the scene datasets are eye-in-hand)"
-            )
-        T_ee_cam = np.array(doc["T_ee_cam"]["matrix"], float)
+        from calibkit.handeye import read_handeye_file
+
+        _, T_ee_cam, _ = read_handeye_file(
+            handeye_path, kinds=("handeye", "handeye_truth"), setup="eye-in-hand"
+        )
     ms = _split(methods)
     if not ms:
         raise InputError("--method: give at least one estimator")
