@@ -203,6 +203,49 @@ def match_boxes(
         M[:, j] = -1
 
 
+def _dataset_camera(root: Path, camera: Any) -> tuple[Any, float]:
+    """The camera to localise with (``camera``, else the dataset's ``camera.yaml``) and
+    the dataset's depth scale (m per uint16 unit; 1 mm when the file does not say)."""
+    from calibkit.camera import load_camera_document
+
+    cam_file = root / "camera.yaml"
+    scale = 0.001
+    cam = camera
+    if cam_file.is_file():
+        own, doc = load_camera_document(cam_file)
+        cam = camera if camera is not None else own
+        if "depth_scale_m_per_unit" in doc:
+            scale = float(doc["depth_scale_m_per_unit"])
+    elif camera is None:
+        raise InputError(f"{cam_file}: file not found (give --camera)")
+    return cam, scale
+
+
+def _true_boxes(root: Path) -> dict[str, dict[int, np.ndarray]]:
+    """The dataset's true (visible-part) boxes: ``{frame: {box index: (x0, y0, x1, y1)}}``."""
+    from calibkit.io import read_csv_table
+
+    tb = read_csv_table(root / "boxes.csv")
+    out: dict[str, dict[int, np.ndarray]] = {}
+    for f, k, b in zip(
+        tb.column("frame"), tb.column("box"), tb.floats(["x0", "y0", "x1", "y1"]), strict=True
+    ):
+        out.setdefault(f, {})[int(k)] = b
+    return out
+
+
+def _match_frame(
+    boxes: Sequence[Any], truth: dict[int, np.ndarray]
+) -> tuple[list[int], list[tuple[int, int]]]:
+    """Sorted true box indices of a frame and the (detection, position in that list) pairs."""
+    tk = sorted(truth)
+    pairs = match_boxes(
+        np.array([b.as_array() for b in boxes]).reshape(-1, 4),
+        np.array([truth[k] for k in tk]).reshape(-1, 4),
+    )
+    return tk, pairs
+
+
 def evaluate_dataset(
     dataset: str | os.PathLike[str],
     methods: Sequence[str],
@@ -227,7 +270,6 @@ def evaluate_dataset(
     """
     import pandas as pd
 
-    from calibkit.camera import load_camera
     from calibkit.detectors import Box, ColorDetector, read_yolo_labels
     from calibkit.io import read_csv_table, read_poses_csv
     from calibkit.localize import ESTIMATORS, depth_files, locate_boxes, read_depth
@@ -246,17 +288,8 @@ def evaluate_dataset(
         raise InputError(f"unknown truth {truth!r}; use centre, surface or own")
     if detector not in ("labels", "color"):
         raise InputError(f"unknown detector {detector!r}; use labels or color")
-    cam = camera if camera is not None else load_camera(root / "camera.yaml")
-    scale = 0.001
-    cam_doc = root / "camera.yaml"
-    if cam_doc.is_file():
-        from calibkit.io import read_yaml
-
-        doc = read_yaml(cam_doc)
-        if isinstance(doc, dict) and "depth_scale_m_per_unit" in doc:
-            scale = float(doc["depth_scale_m_per_unit"])
+    cam, scale = _dataset_camera(root, camera)
     tt = read_csv_table(root / "truth.csv")
-    tb = read_csv_table(root / "boxes.csv")
     frame_ref = "cam"
     robot = None
     if T_ee_cam is not None:
@@ -278,11 +311,7 @@ def evaluate_dataset(
     t_box = [int(v) for v in tt.column("box")]
     t_occ = tt.column("occlusion")
     t_occ_frac = tt.floats(["occlusion_fraction"]).ravel()
-    true_boxes: dict[str, dict[int, np.ndarray]] = {}
-    for f, k, b in zip(
-        tb.column("frame"), tb.column("box"), tb.floats(["x0", "y0", "x1", "y1"]), strict=True
-    ):
-        true_boxes.setdefault(f, {})[int(k)] = b
+    true_boxes = _true_boxes(root)
     index = {(f, k): i for i, (f, k) in enumerate(zip(t_frame, t_box, strict=True))}
     depths = depth_files(root / "depth")
     frames = sorted(depths)
@@ -305,12 +334,7 @@ def evaluate_dataset(
             boxes: list[Box] = color(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
         else:
             boxes = read_yolo_labels(root / "labels" / f"{frame}.txt", cam.size)
-        tboxes = true_boxes.get(frame, {})
-        tk = sorted(tboxes)
-        pairs = match_boxes(
-            np.array([b.as_array() for b in boxes]).reshape(-1, 4),
-            np.array([tboxes[k] for k in tk]).reshape(-1, 4),
-        )
+        tk, pairs = _match_frame(boxes, true_boxes.get(frame, {}))
         T = None
         if robot is not None:
             if frame not in robot:
@@ -400,7 +424,6 @@ def evaluate_stream(
     true mount is used (a note says so)."""
     import pandas as pd
 
-    from calibkit.camera import load_camera
     from calibkit.detectors import read_yolo_labels
     from calibkit.fusion import (
         FusionParams,
@@ -414,7 +437,7 @@ def evaluate_stream(
 
     root = Path(dataset)
     notes = []
-    cam = camera if camera is not None else load_camera(root / "camera.yaml")
+    cam, scale = _dataset_camera(root, camera)
     if T_ee_cam is None:
         from calibkit.handeye import read_handeye_file
 
@@ -423,14 +446,9 @@ def evaluate_stream(
         )
         notes.append("frame chain through the dataset's true T_ee_cam (no --handeye given)")
     tt = read_csv_table(root / "truth.csv")
-    tb = read_csv_table(root / "boxes.csv")
     truth_base = {(f, int(k)): (tg, p) for f, k, tg, p in zip(
         tt.column("frame"), tt.column("box"), tt.column("target"), tt.floats(["x_base_m", "y_base_m", "z_base_m"]), strict=True)}  # fmt: skip
-    true_boxes: dict[str, dict[int, np.ndarray]] = {}
-    for f, k, b in zip(
-        tb.column("frame"), tb.column("box"), tb.floats(["x0", "y0", "x1", "y1"]), strict=True
-    ):
-        true_boxes.setdefault(f, {})[int(k)] = b
+    true_boxes = _true_boxes(root)
     ft = read_csv_table(root / "frames.csv")
     t_of = dict(zip(ft.column("frame"), ft.floats(["t_s"]).ravel(), strict=True))
     robot = read_poses_csv(root / "robot_poses.csv", name="T_base_ee").by_id()
@@ -445,13 +463,11 @@ def evaluate_stream(
     for fi, frame in enumerate(frames):
         if progress is not None:
             progress(fi, len(frames))
-        depth = read_depth(depths[frame], 0.001)
+        depth = read_depth(depths[frame], scale)
         boxes = read_yolo_labels(root / "labels" / f"{frame}.txt", cam.size)
-        tk = sorted(true_boxes.get(frame, {}))
-        pairs = match_boxes(
-            np.array([b.as_array() for b in boxes]).reshape(-1, 4),
-            np.array([true_boxes[frame][k] for k in tk]).reshape(-1, 4),
-        )
+        tk, pairs = _match_frame(boxes, true_boxes.get(frame, {}))
+        if frame not in robot:
+            raise InputError(f"{root}/robot_poses.csv: no robot pose for frame {frame}")
         Tn = robot[frame] @ T_ee_cam
         for m in methods:
             located = locate_boxes(cam, depth, boxes, m, radius_m=radius_m)
