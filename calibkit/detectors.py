@@ -24,7 +24,7 @@ import numpy as np
 
 from calibkit.errors import InputError
 
-__all__ = ["Box", "ColorDetector", "Detector", "read_boxes_csv", "read_yolo_labels"]
+__all__ = ["Box", "ColorDetector", "Detector", "read_boxes_csv", "read_rgb", "read_yolo_labels"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,16 @@ class Detector(Protocol):
     """Anything that turns an RGB image (H, W, 3) uint8 into boxes."""
 
     def __call__(self, rgb: np.ndarray) -> list[Box]: ...
+
+
+def read_rgb(path: str | os.PathLike[str]) -> np.ndarray:
+    """A colour image as RGB (H, W, 3) uint8, for a :class:`Detector`."""
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise InputError(f"{path}: cannot read colour image")
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
 def read_yolo_labels(path: str | os.PathLike[str], image_size: tuple[int, int]) -> list[Box]:

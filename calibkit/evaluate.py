@@ -270,7 +270,7 @@ def evaluate_dataset(
     """
     import pandas as pd
 
-    from calibkit.detectors import Box, ColorDetector, read_yolo_labels
+    from calibkit.detectors import Box, ColorDetector, read_rgb, read_yolo_labels
     from calibkit.io import read_csv_table, read_poses_csv
     from calibkit.localize import ESTIMATORS, depth_files, locate_boxes, read_depth
 
@@ -326,12 +326,7 @@ def evaluate_dataset(
             progress(fi, len(frames))
         depth = read_depth(depths[frame], scale)
         if color is not None:
-            import cv2
-
-            img = cv2.imread(str(root / "rgb" / f"{frame}.png"), cv2.IMREAD_COLOR)
-            if img is None:
-                raise InputError(f"{root}/rgb/{frame}.png: cannot read colour image")
-            boxes: list[Box] = color(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
+            boxes: list[Box] = color(read_rgb(root / "rgb" / f"{frame}.png"))
         else:
             boxes = read_yolo_labels(root / "labels" / f"{frame}.txt", cam.size)
         tk, pairs = _match_frame(boxes, true_boxes.get(frame, {}))

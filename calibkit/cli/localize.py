@@ -128,18 +128,11 @@ def localize(
             "give exactly one of --boxes (detections from a file) or --rgb (run the colour detector)"
         )
     if rgb_spec is not None:
-        import cv2
-
         from calibkit.detect import list_images
-        from calibkit.detectors import ColorDetector
+        from calibkit.detectors import ColorDetector, read_rgb
 
         det = ColorDetector()
-        boxes = {}
-        for f in list_images(rgb_spec):
-            img = cv2.imread(str(f), cv2.IMREAD_COLOR)
-            if img is None:
-                raise InputError(f"{f}: cannot read colour image")
-            boxes[f.stem] = det(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
+        boxes = {f.stem: det(read_rgb(f)) for f in list_images(rgb_spec)}
     elif boxes_spec.is_dir():
         boxes = {p.stem: read_yolo_labels(p, cam.size) for p in sorted(boxes_spec.glob("*.txt"))}
     else:
