@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -216,6 +216,25 @@ class AlignedImu:
     status: np.ndarray  # "ok" | "imu_gap" | "outside_imu"
 
 
+def _attitude_at(
+    slerp: Any, t_imu: np.ndarray, tf: np.ndarray, max_gap_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Attitudes (n, 3, 3) at camera times ``tf`` by slerp between the bracketing IMU
+    samples (NaN when flagged) and the status per frame (ok / imu_gap / outside_imu)."""
+    n = len(tf)
+    status = np.full(n, "ok", dtype=object)
+    inside = (tf >= t_imu[0]) & (tf <= t_imu[-1])
+    status[~inside] = "outside_imu"
+    j = np.clip(np.searchsorted(t_imu, tf, side="right"), 1, len(t_imu) - 1)
+    gap = (t_imu[j] - t_imu[j - 1]) > max_gap_s
+    status[inside & gap] = "imu_gap"
+    ok = status == "ok"
+    R = np.full((n, 3, 3), np.nan)
+    if ok.any():
+        R[ok] = slerp(tf[ok]).as_matrix()
+    return R, status
+
+
 def align_imu(
     imu: ImuStream,
     t_frames: np.ndarray,
@@ -238,18 +257,12 @@ def align_imu(
         )
     q = imu.quat_xyzw if imu.quat_xyzw is not None else attitude_from_imu(imu)
     n = len(tf)
-    status = np.full(n, "ok", dtype=object)
-    inside = (tf >= t_imu[0]) & (tf <= t_imu[-1])
-    status[~inside] = "outside_imu"
-    j = np.clip(np.searchsorted(t_imu, tf, side="right"), 1, len(t_imu) - 1)
-    gap = (t_imu[j] - t_imu[j - 1]) > max_gap_s
-    status[inside & gap] = "imu_gap"
+    rot = Rotation.from_quat(q)
+    R, status = _attitude_at(Slerp(t_imu, rot), t_imu, tf, max_gap_s)
     ok = status == "ok"
-    R = np.full((n, 3, 3), np.nan)
-    if ok.any():
-        R[ok] = Slerp(t_imu, Rotation.from_quat(q))(tf[ok]).as_matrix()
+    j = np.clip(np.searchsorted(t_imu, tf, side="right"), 1, len(t_imu) - 1)
     # gravity-free acceleration per IMU sample: f - R^T g_up
-    Rs = Rotation.from_quat(q).as_matrix()
+    Rs = rot.as_matrix()
     a_lin = imu.acc - GRAVITY_M_S2 * Rs[:, 2, :]
     w2 = np.sum(imu.gyro**2, axis=1)
     a2 = np.sum(a_lin**2, axis=1)
@@ -481,7 +494,6 @@ class FusionParams:
     gate: float = 16.27
     reset_after: int = 15
     track_gate_m: float = 0.15
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def _tracks(t: np.ndarray, frame: np.ndarray, p: np.ndarray, gate: float) -> np.ndarray:
@@ -574,7 +586,6 @@ def fuse_points(
                 p_cam, Tn, al.R_world_imu, np.asarray(T_imu_cam)[:3, :3], t,
                 reference_window_s=P.reference_window_s,
             )  # fmt: skip
-        comp[status != "ok"] = np.nan
     elif P.compensation == "imu" or P.weights == "adaptive":
         raise InputError(
             "IMU compensation and adaptive weights need an IMU stream (--imu); use --compensation none --weights uniform without one"
@@ -762,19 +773,21 @@ def estimate_time_offset(
         raise InputError(
             f"estimating the IMU time offset needs at least 30 located frames, got {len(t)}"
         )
+    from scipy.spatial.transform import Rotation, Slerp
+
     q = imu.quat_xyzw if imu.quat_xyzw is not None else attitude_from_imu(imu)
-    stream = ImuStream(imu.t_s, imu.acc, imu.gyro, q, imu.source)
+    slerp = Slerp(imu.t_s, Rotation.from_quat(q))  # built once; each offset only shifts the times
     R_ic = np.asarray(T_imu_cam)[:3, :3]
 
     def scatter(off: float) -> float:
         inside = (t >= imu.t_s[0] + off) & (t <= imu.t_s[-1] + off)
         if inside.sum() < 0.5 * len(t):
             return float("inf")
-        al = align_imu(stream, t[inside], time_offset_s=off, max_gap_s=P.max_gap_s)
+        R_wi, _ = _attitude_at(slerp, imu.t_s, t[inside] - off, P.max_gap_s)
         comp, _ = compensate(
             pc[inside],
             Tn[inside],
-            al.R_world_imu,
+            R_wi,
             R_ic,
             t[inside],
             reference_window_s=P.reference_window_s,
