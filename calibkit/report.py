@@ -733,10 +733,12 @@ def error_report(
     shown = "" if len(idx) == len(df) else f" ({len(idx):,} of {len(df):,} samples shown)"
     hue = by[0] if by else None
     groups = _groups_of(df, hue)
-    sel = set(idx.tolist()) if len(idx) < len(df) else None
+    shown_mask = np.zeros(len(df), bool)
+    shown_mask[idx] = True
 
     def pick(ix: np.ndarray) -> np.ndarray:
-        return ix if sel is None else np.array([i for i in ix if i in sel], int)
+        """The plotted (sampled) rows of a group."""
+        return ix[shown_mask[ix]]
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.4), dpi=110)
     for j, (ax, a) in enumerate(zip(axes, "xyz", strict=True)):
