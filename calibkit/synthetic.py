@@ -729,6 +729,43 @@ def scene_camera_pose(rng: np.random.Generator) -> np.ndarray:
     return make_transform(R, t)
 
 
+def _write_rgbd_frame(
+    out: Path, name: str, fr: dict[str, Any], depth_scale_m_per_unit: float, size: tuple[int, int]
+) -> list[tuple[int, int, np.ndarray]]:
+    """Write one rendered frame: ``depth/<name>.png`` (uint16), ``rgb/<name>.png`` and the YOLO
+    labels of its visible objects. Returns ``(label index, object index, box)`` per label."""
+    import cv2
+
+    from calibkit.io import atomic_path, atomic_write
+
+    W, H = size
+    raw = np.where(np.isfinite(fr["depth_m"]), np.round(fr["depth_m"] / depth_scale_m_per_unit), 0)
+    with atomic_path(out / "depth" / f"{name}.png") as tmp:
+        cv2.imwrite(str(tmp), np.clip(raw, 0, 65535).astype(np.uint16))
+    with atomic_path(out / "rgb" / f"{name}.png") as tmp:
+        cv2.imwrite(str(tmp), cv2.cvtColor(fr["rgb"], cv2.COLOR_RGB2BGR))
+    visible = [(j, b) for j, b in enumerate(fr["boxes"]) if np.all(np.isfinite(b))]
+    lines = [
+        f"0 {(b[0] + b[2]) / 2 / W:.6f} {(b[1] + b[3]) / 2 / H:.6f} {(b[2] - b[0]) / W:.6f} {(b[3] - b[1]) / H:.6f}"
+        for _, b in visible
+    ]
+    with atomic_write(out / "labels" / f"{name}.txt") as fh:
+        fh.write("\n".join(lines) + ("\n" if lines else ""))
+    return [(k, j, b) for k, (j, b) in enumerate(visible)]
+
+
+def _write_boxes_csv(out: Path, rows: list[tuple[str, int, np.ndarray]]) -> None:
+    """``boxes.csv``: the true (visible-part) box of every label, pixels."""
+    import csv
+
+    from calibkit.io import atomic_write
+
+    with atomic_write(out / "boxes.csv", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["frame", "box", "class", "x0", "y0", "x1", "y1"])
+        w.writerows([name, k, 0, *(f"{v:.2f}" for v in b)] for name, k, b in rows)
+
+
 def make_scene_dataset(
     out_dir: str | Path,
     camera: CameraModel,
@@ -755,10 +792,8 @@ def make_scene_dataset(
     """
     import csv
 
-    import cv2
-
     from calibkit.camera import save_camera
-    from calibkit.io import atomic_path, atomic_write
+    from calibkit.io import atomic_write
 
     out = Path(out_dir)
     for sub in ("rgb", "depth", "labels"):
@@ -775,41 +810,18 @@ def make_scene_dataset(
         if T_ee_cam is not None:
             T_base_cam = scene_camera_pose(rng)
             robot.append(T_base_cam @ invert_transform(T_ee_cam))
-        raw = np.where(
-            np.isfinite(fr["depth_m"]), np.round(fr["depth_m"] / depth_scale_m_per_unit), 0
-        )
-        with atomic_path(out / "depth" / f"{name}.png") as tmp:
-            cv2.imwrite(str(tmp), np.clip(raw, 0, 65535).astype(np.uint16))
-        with atomic_path(out / "rgb" / f"{name}.png") as tmp:
-            cv2.imwrite(str(tmp), cv2.cvtColor(fr["rgb"], cv2.COLOR_RGB2BGR))
-        lines = []
-        k = 0
-        for b, c, s, r, o in zip(
-            fr["boxes"],
-            fr["centres_cam"],
-            fr["surface_cam"],
-            fr["radii_m"],
-            fr["occlusion_fraction"],
-            strict=True,
-        ):
-            if not np.all(np.isfinite(b)):
-                continue
-            lines.append(
-                f"0 {(b[0] + b[2]) / 2 / W:.6f} {(b[1] + b[3]) / 2 / H:.6f} {(b[2] - b[0]) / W:.6f} {(b[3] - b[1]) / H:.6f}"
+        for k, j, b in _write_rgbd_frame(out, name, fr, depth_scale_m_per_unit, (W, H)):
+            c, s, r, o = (
+                fr[key][j]
+                for key in ("centres_cam", "surface_cam", "radii_m", "occlusion_fraction")
             )
-            rows_b.append([name, k, 0, *(f"{v:.2f}" for v in b)])
+            rows_b.append((name, k, b))
             row = [name, k, *(f"{v:.6f}" for v in c), *(f"{v:.6f}" for v in s)]
             row += [f"{r:.6f}", f"{o:.4f}", level]
             if T_base_cam is not None:
                 row += [f"{v:.6f}" for v in transform_points(T_base_cam, np.stack([c, s])).ravel()]
             rows_t.append(row)
-            k += 1
-        with atomic_write(out / "labels" / f"{name}.txt") as fh:
-            fh.write("\n".join(lines) + ("\n" if lines else ""))
-    with atomic_write(out / "boxes.csv", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["frame", "box", "class", "x0", "y0", "x1", "y1"])
-        w.writerows(rows_b)
+    _write_boxes_csv(out, rows_b)
     with atomic_write(out / "truth.csv", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(
@@ -1177,9 +1189,7 @@ def make_vibration_dataset(
     truth_rows = []
     Tinv = np.linalg.inv(st["T_base_cam_true"])
     if render:
-        import cv2
 
-        from calibkit.io import atomic_path
 
         for sub in ("rgb", "depth", "labels"):
             (out / sub).mkdir(exist_ok=True)
@@ -1189,19 +1199,8 @@ def make_vibration_dataset(
             fr = render_scene_frame(
                 cam, rng, layout={"centres_cam": cc, "radii": radii, "occluders": occl}
             )
-            raw = np.where(np.isfinite(fr["depth_m"]), np.round(fr["depth_m"] / 0.001), 0)
-            with atomic_path(out / "depth" / f"{name}.png") as tmp:
-                cv2.imwrite(str(tmp), np.clip(raw, 0, 65535).astype(np.uint16))
-            with atomic_path(out / "rgb" / f"{name}.png") as tmp:
-                cv2.imwrite(str(tmp), cv2.cvtColor(fr["rgb"], cv2.COLOR_RGB2BGR))
-            lines, k = [], 0
-            for j, b in enumerate(fr["boxes"]):
-                if not np.all(np.isfinite(b)):
-                    continue
-                lines.append(
-                    f"0 {(b[0] + b[2]) / 2 / W:.6f} {(b[1] + b[3]) / 2 / H:.6f} {(b[2] - b[0]) / W:.6f} {(b[3] - b[1]) / H:.6f}"
-                )
-                rows_b.append([name, k, 0, *(f"{v:.2f}" for v in b)])
+            for k, j, b in _write_rgbd_frame(out, name, fr, 0.001, (W, H)):
+                rows_b.append((name, k, b))
                 truth_rows.append(
                     [
                         name,
@@ -1212,13 +1211,7 @@ def make_vibration_dataset(
                         *(f"{v:.6f}" for v in c_base[j]),
                     ]
                 )
-                k += 1
-            with atomic_write(out / "labels" / f"{name}.txt") as fh:
-                fh.write("\n".join(lines) + ("\n" if lines else ""))
-        with atomic_write(out / "boxes.csv", newline="") as fh:
-            wr = csv.writer(fh)
-            wr.writerow(["frame", "box", "class", "x0", "y0", "x1", "y1"])
-            wr.writerows(rows_b)
+        _write_boxes_csv(out, rows_b)
     else:
         pts = vibration_points(st, c_base, rng)
         with atomic_write(out / "points.csv", newline="") as fh:
