@@ -296,19 +296,24 @@ class CsvTable:
         i = self.header.index(name)
         return [r[i] for r in self.rows]
 
-    def floats(self, names: Sequence[str]) -> np.ndarray:
-        """Columns ``names`` as a float array (n_rows, len(names)); NaN or text is an error."""
+    def floats(self, names: Sequence[str], *, allow_empty: bool = False) -> np.ndarray:
+        """Columns ``names`` as a float array (n_rows, len(names)); NaN or text is an error.
+        With ``allow_empty`` an empty cell is NaN (e.g. the coordinates of a rejected row)."""
         idx = [self.header.index(n) for n in names]
-        try:  # fast path; the loop below finds and names the offending cell
-            fast = np.array([[row[i] for i in idx] for row in self.rows], dtype=float)
-            if np.isfinite(fast).all():
-                return fast.reshape(len(self.rows), len(idx))
-        except ValueError:
-            pass
+        if not allow_empty:
+            try:  # fast path; the loop below finds and names the offending cell
+                fast = np.array([[row[i] for i in idx] for row in self.rows], dtype=float)
+                if np.isfinite(fast).all():
+                    return fast.reshape(len(self.rows), len(idx))
+            except ValueError:
+                pass
         out = np.empty((len(self.rows), len(idx)))
         for r, (row, line) in enumerate(zip(self.rows, self.lines, strict=True)):
             for c, i in enumerate(idx):
                 cell = row[i].strip()
+                if allow_empty and not cell:
+                    out[r, c] = np.nan
+                    continue
                 try:
                     v = float(cell)
                 except ValueError:

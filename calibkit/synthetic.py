@@ -1189,8 +1189,6 @@ def make_vibration_dataset(
     truth_rows = []
     Tinv = np.linalg.inv(st["T_base_cam_true"])
     if render:
-
-
         for sub in ("rgb", "depth", "labels"):
             (out / sub).mkdir(exist_ok=True)
         rows_b = []

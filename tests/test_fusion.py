@@ -258,6 +258,12 @@ def test_fuse_cli_bad_input(vib: Path, tmp_path: Path) -> None:
     )
     assert_one_line_error(code, err, "not monotonic")
     assert not Path(out).exists()
+    txt[3] = txt[3].replace(txt[3].split(",")[3], "abc", 1)  # x_cam_m of line 4
+    bad.write_text("\n".join(txt) + "\n")
+    code, _, err = run_cli(
+        "fuse", "--points", str(bad), "--weights", "uniform", "--compensation", "none", "-o", out
+    )
+    assert_one_line_error(code, err, "line 4", "x_cam_m", "'abc'")
 
 
 def test_evaluate_rendered_stream(tmp_path: Path) -> None:

@@ -206,17 +206,7 @@ def fuse(
         t = np.array([tmap[f] for f in frame])
     else:
         raise InputError(f"{points_path}: no t_s column; give the frame timestamps with --frames")
-    cells = np.array([[r[tab.header.index(c)] for c in need[1:]] for r in tab.rows])
-    p_cam = np.full((len(frame), 3), np.nan)
-    okc = np.all(cells != "", axis=1)
-    if okc.any():
-        try:
-            p_cam[okc] = cells[okc].astype(float)
-        except ValueError:
-            bad = next(i for i, r in enumerate(cells) if okc[i] and not all(_isnum(v) for v in r))
-            raise InputError(
-                f"{points_path}: line {tab.lines[bad]}: non-numeric camera coordinate {cells[bad].tolist()}"
-            ) from None
+    p_cam = tab.floats(need[1:], allow_empty=True)  # rejected rows have empty coordinates
     if "status" in tab.header:
         st = np.array(tab.column("status"))
         p_cam[st != "ok"] = np.nan
@@ -309,11 +299,3 @@ def fuse(
         from calibkit.rerun_bridge import record_fusion
 
         record_fusion(rerun, df, frame=frame_name)
-
-
-def _isnum(v: str) -> bool:
-    try:
-        float(v)
-    except ValueError:
-        return False
-    return True
