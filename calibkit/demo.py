@@ -203,7 +203,9 @@ def stage_report(*, out_dir: Path, seed: int, ctx: dict[str, Any]) -> str:
             seed=seed,
         )
     t = summary["table"]
-    ctx["metrics"] = t[(t["occlusion"].astype(str) == "all") & (t["method"].astype(str) != "all")]
+    from calibkit.metrics import grouped_rows
+
+    ctx["metrics"] = grouped_rows(t, ["method"], ["method", "occlusion"])
     ctx["report"] = out_dir / "report" / "report.html"
     return f"{len(t)} metric rows, 4 plots; {ctx['report']}"
 

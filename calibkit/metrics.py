@@ -44,6 +44,7 @@ __all__ = [
     "bootstrap_ci",
     "check_thresholds",
     "error_statistics",
+    "grouped_rows",
     "metrics_table",
     "repeatability_table",
 ]
@@ -264,6 +265,19 @@ class ThresholdCheck:
         return bool(self.value <= self.limit)
 
 
+def grouped_rows(
+    table: pd.DataFrame, by: Sequence[str], group_cols: Sequence[str] | None = None
+) -> pd.DataFrame:
+    """The rows of a :func:`metrics_table` grouped by exactly ``by``: every column of ``by``
+    set and every other group column (``group_cols``, default ``by``) at ``"all"``; with
+    ``by`` empty, the overall rows."""
+    mask = np.ones(len(table), bool)
+    for c in group_cols if group_cols is not None else by:
+        is_all = table[c].astype(str).to_numpy() == "all"
+        mask &= ~is_all if c in by else is_all
+    return table[mask]
+
+
 def check_thresholds(
     table: pd.DataFrame,
     limits: Mapping[str, Mapping[str, float]],
@@ -277,13 +291,8 @@ def check_thresholds(
     every other group column of the table — ``group_cols``, default ``by`` — at
     ``"all"``); with ``by`` empty, the overall rows. One failing group fails.
     """
-    cols = list(group_cols if group_cols is not None else by)
-    mask = np.ones(len(table), bool)
-    for c in cols:
-        is_all = table[c].astype(str).to_numpy() == "all"
-        mask &= ~is_all if c in by else is_all
     checks = []
-    for _, r in table[mask].iterrows():
+    for _, r in grouped_rows(table, by, group_cols).iterrows():
         name = ", ".join(f"{c}={r[c]}" for c in by) or "all"
         for stat, per_axis in limits.items():
             for axis, lim in per_axis.items():

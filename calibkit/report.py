@@ -509,7 +509,7 @@ def error_report(
 
     from calibkit.evaluate import PRED, TRUTH
     from calibkit.io import atomic_path, atomic_write, to_builtin
-    from calibkit.metrics import check_thresholds, metrics_table, repeatability_table
+    from calibkit.metrics import check_thresholds, grouped_rows, metrics_table, repeatability_table
 
     df = data.df
     missing = [c for c in [*by, *([target_col] if target_col else [])] if c not in df.columns]
@@ -632,27 +632,16 @@ def error_report(
         overview(table, [])
     else:
         for col in by:
-            others = [c for c in by if c != col]
-            sub = (
-                table[
-                    (table[col].astype(str) != "all")
-                    & np.all([table[c].astype(str) == "all" for c in others], axis=0)
-                ]
-                if others
-                else table[table[col].astype(str) != "all"]
-            )
+            sub = grouped_rows(table, [col], by)
             rep.text(f"By **{col}**:")
             overview(sub, [col])
         if len(by) >= 2:
             a, b = by[0], by[1]
-            fine = table[
-                (table[a].astype(str) != "all")
-                & (table[b].astype(str) != "all")
-                & (table["axis"] == "3d")
-            ]
+            fine = grouped_rows(table, [a, b], by)
+            fine = fine[fine["axis"] == "3d"]
             if len(by) == 2 and len(fine):
                 rows_a = list(dict.fromkeys(fine[a].tolist()))
-                cols_b = list(dict.fromkeys(table.loc[(table[b].astype(str) != "all"), b].tolist()))
+                cols_b = list(dict.fromkeys(grouped_rows(table, [b], by)[b].tolist()))
                 cell = {(r[a], r[b]): float(r["rmse_mm"]) for _, r in fine.iterrows()}
                 rep.text(f"3D RMSE (mm), **{a}** × **{b}**:")
                 rep.table(
@@ -660,11 +649,11 @@ def error_report(
                     [(i, *(cell.get((i, j), "–") for j in cols_b)) for i in rows_a],
                     decimals=2,
                 )
-        overall = table[np.all([table[c].astype(str) == "all" for c in by], axis=0)]
+        overall = grouped_rows(table, [], by)
         rep.text("All samples together:")
         overview(overall, [])
     if object_size_mm:
-        ov = table[np.all([table[c].astype(str) == "all" for c in by], axis=0)] if by else table
+        ov = grouped_rows(table, [], by)
         rep.text(
             "Relative to the object size: "
             + ", ".join(f"{r['axis']} RMSE {r['rel_rmse_pct']:.2f} %" for _, r in ov.iterrows())

@@ -113,18 +113,10 @@ def _print_summary(
     summary: dict[str, Any], by: list[str], out_dir: Path, *, cross: bool = False
 ) -> None:
     """One line per group of ``by[0]`` (``cross``: per combination of all of ``by``)."""
-    import numpy as np
+    from calibkit.metrics import grouped_rows
 
-    t = summary["table"]
     keys = list(by) if cross else by[:1]
-    if by:
-        t = t[
-            np.all([t[c].astype(str) != "all" for c in keys], axis=0)
-            & np.all(
-                [t[c].astype(str) == "all" for c in by if c not in keys] or [np.ones(len(t), bool)],
-                axis=0,
-            )
-        ]
+    t = grouped_rows(summary["table"], keys, by)
     head = (
         f"{'group':<30} {'n':>6} "
         + " ".join(f"{'RMSE ' + a:>9}" for a in ("x", "y", "z", "3D"))
