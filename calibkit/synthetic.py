@@ -980,7 +980,7 @@ def vibration_stream(
 
     Returns a dict: ``t_frames`` (n,), ``T_base_cam_true`` (n, 4, 4),
     ``T_base_cam_nominal`` (4, 4), ``imu`` (dict of arrays ``t_s, acc, gyro, quat_xyzw``),
-    ``T_imu_cam``, ``R_world_base`` and the model.
+    ``T_imu_cam``, ``imu_clock_offset_s``, ``R_world_base`` and the model.
     """
     from scipy.spatial.transform import Rotation
 
@@ -1040,6 +1040,7 @@ def vibration_stream(
             "acc_lin_true": np.einsum("nji,nj->ni", R0, acc_w),
         },
         "T_imu_cam": T_imu_cam,
+        "imu_clock_offset_s": imu_clock_offset_s,
         "R_world_base": R_world_base,
         "model": model,
     }
@@ -1074,11 +1075,15 @@ def vibration_points(
     T = stream["T_base_cam_true"]
     imu = stream["imu"]
     # true motion intensity at the frame times (true rates, nearest IMU sample)
-    ti = imu["t_s"] + 0.0
+    from calibkit.fusion import motion_weights
+
+    ti = imu["t_s"] + stream["imu_clock_offset_s"]  # IMU clock -> true time
     k = np.clip(np.searchsorted(ti, t), 0, len(ti) - 1)
-    delta = np.maximum(
-        np.linalg.norm(imu["acc_lin_true"][k], axis=1) / theta_a,
-        np.linalg.norm(imu["omega_true"][k], axis=1) / theta_w,
+    delta, _ = motion_weights(
+        np.linalg.norm(imu["acc_lin_true"][k], axis=1),
+        np.linalg.norm(imu["omega_true"][k], axis=1),
+        theta_a=theta_a,
+        theta_w=theta_w,
     )
     keep = rng.random(len(t)) >= drop_fraction
     if loss is not None:
