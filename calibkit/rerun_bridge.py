@@ -7,14 +7,31 @@ Open with the Rerun viewer (``rerun file.rrd``).
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Sequence
-from pathlib import Path
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
 
-__all__ = ["record_handeye", "record_points"]
+__all__ = ["record_errors", "record_fusion", "record_handeye", "record_points"]
+
+
+@contextlib.contextmanager
+def _recording(path: str | os.PathLike[str], app_id: str, root: str) -> Iterator[Any]:
+    """A recording stream saved atomically to ``path``, with the static root frame ``root``
+    (axes 0.1 m) already logged; flushed and closed on exit."""
+    import rerun as rr
+
+    from calibkit.io import atomic_path
+
+    with atomic_path(path) as tmp:
+        rec = rr.RecordingStream(app_id)
+        rec.save(str(tmp))
+        rec.log(root, rr.Transform3D(), rr.TransformAxes3D(0.1), static=True)
+        yield rec
+        rec.flush()
+        del rec
 
 
 def _tf(rr: Any, T: np.ndarray) -> Any:
@@ -30,14 +47,8 @@ def record_handeye(path: str | os.PathLike[str], result: Any, stations: Sequence
     """
     import rerun as rr
 
-    from calibkit.io import atomic_path
-
-    p = Path(path)
     by_id = {s.id: s for s in stations}
-    with atomic_path(p) as tmp:
-        rec = rr.RecordingStream("calibkit_handeye")
-        rec.save(str(tmp))
-        rec.log("base", rr.Transform3D(), rr.TransformAxes3D(0.1), static=True)
+    with _recording(path, "calibkit_handeye", "base") as rec:
         if result.setup == "eye-in-hand":
             rec.log("base/target", _tf(rr, result.Z), rr.TransformAxes3D(0.08), static=True)
         else:
@@ -68,8 +79,6 @@ def record_handeye(path: str | os.PathLike[str], result: Any, stations: Sequence
                 rec.log(
                     f"base/cam/target_seen_{sid}", _tf(rr, s.T_cam_target), rr.TransformAxes3D(0.03)
                 )
-        rec.flush()
-        del rec
 
 
 def record_points(
@@ -85,13 +94,7 @@ def record_points(
     """
     import rerun as rr
 
-    from calibkit.io import atomic_path
-
-    p = Path(path)
-    with atomic_path(p) as tmp:
-        rec = rr.RecordingStream("calibkit_localize")
-        rec.save(str(tmp))
-        rec.log(frame_name, rr.Transform3D(), rr.TransformAxes3D(0.1), static=True)
+    with _recording(path, "calibkit_localize", frame_name) as rec:
         for k, (fid, pts, T) in enumerate(frames):
             rec.set_time("frame", sequence=k)
             good = np.isfinite(pts).all(axis=1)
@@ -103,8 +106,6 @@ def record_points(
             )
             if T is not None:
                 rec.log(f"{frame_name}/cam", _tf(rr, T), rr.TransformAxes3D(0.05))
-        rec.flush()
-        del rec
 
 
 def record_errors(
@@ -120,14 +121,8 @@ def record_errors(
     truth to its prediction, in metres under ``<frame>/``."""
     import rerun as rr
 
-    from calibkit.io import atomic_path
-
     palette = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (255, 127, 14), (148, 103, 189)]
-    p = Path(path)
-    with atomic_path(p) as tmp:
-        rec = rr.RecordingStream("calibkit_errors")
-        rec.save(str(tmp))
-        rec.log(frame, rr.Transform3D(), rr.TransformAxes3D(0.1), static=True)
+    with _recording(path, "calibkit_errors", frame) as rec:
         rec.log(f"{frame}/truth", rr.Points3D(truth, radii=0.004, colors=(20, 20, 20)), static=True)
         for k, (name, ix) in enumerate(zip(group_names, group_index, strict=True)):
             c = palette[k % len(palette)]
@@ -139,8 +134,6 @@ def record_errors(
                 rr.LineStrips3D(np.stack([truth[ix], pred[ix]], axis=1), colors=c, radii=0.001),
                 static=True,
             )
-        rec.flush()
-        del rec
 
 
 def record_fusion(path: str | os.PathLike[str], df: Any, *, frame: str = "base") -> None:
@@ -148,13 +141,7 @@ def record_fusion(path: str | os.PathLike[str], df: Any, *, frame: str = "base")
     (blue) and Kalman-filtered (black) positions per track, in metres."""
     import rerun as rr
 
-    from calibkit.io import atomic_path
-
-    p = Path(path)
-    with atomic_path(p) as tmp:
-        rec = rr.RecordingStream("calibkit_fuse")
-        rec.save(str(tmp))
-        rec.log(frame, rr.Transform3D(), rr.TransformAxes3D(0.1), static=True)
+    with _recording(path, "calibkit_fuse", frame) as rec:
         cols = [
             ("raw", (150, 150, 150), 0.002),
             ("comp", (70, 120, 200), 0.002),
@@ -169,5 +156,3 @@ def record_fusion(path: str | os.PathLike[str], df: Any, *, frame: str = "base")
                 P = g[xs].to_numpy(float)
                 good = np.isfinite(P).all(axis=1)
                 rec.log(f"{frame}/{name}", rr.Points3D(P[good], colors=c, radii=r))
-        rec.flush()
-        del rec
