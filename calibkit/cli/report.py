@@ -10,8 +10,6 @@ import click
 
 from calibkit.errors import InputError
 
-_STATS = ("rmse", "mae", "max_abs", "p95_abs", "bias")
-
 
 def parse_limits(spec: str | None, option: str) -> dict[str, float]:
     """``x=1,y=2,z=4,3d=5`` → {axis: limit mm}."""
