@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from calibkit._blas import single_threaded_blas
 from calibkit.errors import InputError
 from calibkit.geometry import homography_dlt
 from calibkit.targets import TargetSpec
@@ -149,17 +150,36 @@ def edge_width_px(gray: np.ndarray, points: np.ndarray) -> float:
     x0, y0 = np.floor(points.min(axis=0)).astype(int) - 5
     x1, y1 = np.ceil(points.max(axis=0)).astype(int) + 6
     h, w = gray.shape
-    roi = gray[max(0, y0) : min(h, y1), max(0, x0) : min(w, x1)].astype(np.float32)
-    if roi.size < 25:
+    roi8 = gray[max(0, y0) : min(h, y1), max(0, x0) : min(w, x1)]
+    if roi8.size < 25:
         return float("nan")
-    gx = cv2.Sobel(roi, cv2.CV_32F, 1, 0, ksize=3) / 8.0
-    gy = cv2.Sobel(roi, cv2.CV_32F, 0, 1, ksize=3) / 8.0
-    g = np.hypot(gx, gy)
-    contrast = float(np.percentile(roi, 95) - np.percentile(roi, 5))
+    roi = roi8.astype(np.float32)
+    gx = cv2.Sobel(roi, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(roi, cv2.CV_32F, 0, 1, ksize=3)
+    g = cv2.magnitude(gx, gy) / 8.0
+    if roi8.dtype == np.uint8:  # exact percentiles from the histogram (4x faster)
+        lo, hi = _percentiles_u8(roi8, (5.0, 95.0))
+        contrast = hi - lo
+    else:
+        contrast = float(np.percentile(roi, 95) - np.percentile(roi, 5))
     steep = float(np.percentile(g, 99.5))
     if steep <= 0 or contrast <= 0:
         return float("inf")
     return contrast / steep
+
+
+def _percentiles_u8(a: np.ndarray, qs: Sequence[float]) -> list[float]:
+    """``np.percentile(a, q)`` (linear interpolation) of a uint8 array, from its histogram."""
+    cum = np.cumsum(np.bincount(a.reshape(-1), minlength=256))
+    out = []
+    for q in qs:
+        pos = (a.size - 1) * q / 100.0
+        i = int(np.floor(pos))
+        # Sorted value at index i = first level whose cumulative count exceeds i.
+        v0 = float(np.searchsorted(cum, i, side="right"))
+        v1 = float(np.searchsorted(cum, min(i + 1, a.size - 1), side="right"))
+        out.append(v0 + (pos - i) * (v1 - v0))
+    return out
 
 
 def lattice_rms_px(grid: np.ndarray, image_points: np.ndarray) -> float:
@@ -219,6 +239,7 @@ class DetectOptions:
         0.1  # classic corners fitting the lattice this well skip the SB detector
     )
     min_partial_corners: int = 12
+    partial_seeds: tuple[int, ...] = (1, 2)  # RNG seeds of the partial-lattice tries
     partial_border_px: float = 10.0
     max_partial_lattice_rms_px: float = 0.3
     allow_partial: bool = True
@@ -294,6 +315,7 @@ def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tu
         opts.detector == "auto"
         and (not candidates or lattice_rms_px(grid, candidates[0][1]) > opts.good_lattice_rms_px)
     ):
+        cv2.setRNGSeed(1)  # the sector detector samples at random: same image, same corners
         ok, c = cv2.findChessboardCornersSB(
             gray,
             (cols, rows),
@@ -325,15 +347,23 @@ def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tu
         return pts, ids, spec.object_points(ids), method, rms, False, tuple(notes)
     if not opts.allow_partial or opts.detector == "classic":
         return "checkerboard not found"
-    ok, c, meta = cv2.findChessboardCornersSBWithMeta(
-        gray,
-        (min(4, cols), min(3, rows)),
-        flags=cv2.CALIB_CB_EXHAUSTIVE
-        | cv2.CALIB_CB_ACCURACY
-        | cv2.CALIB_CB_LARGER
-        | cv2.CALIB_CB_NORMALIZE_IMAGE,
-    )
-    if not ok or c is None:
+    # With CALIB_CB_LARGER the sector detector grows the lattice from random samples: the
+    # same image gave a 7x6 or a 5x3 lattice depending on the call history of the thread's
+    # RNG. Seed it (deterministic output) and keep the larger of two seeded tries.
+    ok, c, meta = False, None, None
+    for seed in opts.partial_seeds:
+        cv2.setRNGSeed(seed)
+        ok_s, c_s, meta_s = cv2.findChessboardCornersSBWithMeta(
+            gray,
+            (min(4, cols), min(3, rows)),
+            flags=cv2.CALIB_CB_EXHAUSTIVE
+            | cv2.CALIB_CB_ACCURACY
+            | cv2.CALIB_CB_LARGER
+            | cv2.CALIB_CB_NORMALIZE_IMAGE,
+        )
+        if ok_s and c_s is not None and (c is None or len(c_s) > len(c)):
+            ok, c, meta = True, c_s, meta_s
+    if not ok or c is None or meta is None:
         return "checkerboard not found (not even a partial lattice of 4x3 corners)"
     pts = c.reshape(-1, 2).astype(float)
     nr, nc = meta.shape
@@ -471,6 +501,7 @@ def detect_image(
     )
 
 
+@single_threaded_blas
 def detect_images(
     images: Sequence[str | os.PathLike[str]],
     spec: TargetSpec,
@@ -479,7 +510,9 @@ def detect_images(
     n_jobs: int | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> DetectionResult:
-    """Detect the target in every image, in parallel threads.
+    """Detect the target in every image, in parallel threads (BLAS on one thread: the
+    small SVDs of the lattice checks otherwise contend across threads, 0.26 → 0.13 s on
+    20 images).
 
     Parameters
     ----------

@@ -104,6 +104,23 @@ def test_partial_checkerboard_kept_with_local_ids(tmp_path, renderers):
     assert np.linalg.norm(obs.image_points - all_truth[match], axis=1).max() < 0.5
 
 
+def test_partial_lattice_does_not_depend_on_the_rng_state(tmp_path, renderers):
+    """The sector detector grows partial lattices from random samples: for this view it
+    finds 3x4 or 9x4 corners depending on OpenCV's RNG state. Detection seeds it and
+    keeps the larger of two tries, so the result is the same whatever ran before."""
+    rng = np.random.default_rng(15)
+    T = random_board_pose(CHECKER, CAM, rng, visible_fraction=(0.55, 0.8), distance_m=(0.3, 0.5))
+    p = _write(tmp_path, "p15", renderers["checker"].render(T, rng))
+    seen = []
+    for prior in range(6):
+        cv2.setRNGSeed(prior)
+        obs = detect_image(p, CHECKER)
+        assert isinstance(obs, ViewObservation) and obs.local_ids
+        seen.append(obs.image_points)
+    assert all(np.array_equal(seen[0], s) for s in seen[1:])
+    assert len(seen[0]) >= 30  # the 9x4 lattice less the corners at the image border
+
+
 def test_blurred_image_rejected_with_reason(tmp_path, renderers):
     rng = np.random.default_rng(3)
     T = random_board_pose(CHECKER, CAM, rng, distance_m=(0.4, 0.5))
