@@ -101,6 +101,22 @@ class LazyGroup(click.Group):
                 formatter.write_dl(rows)
 
 
+class _NoBar:
+    """The part of tqdm's interface the commands use, doing nothing."""
+
+    def __init__(self, total: int | None) -> None:
+        self.total, self.n = total, 0
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+
+    def refresh(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
 class State:
     """Options shared by every subcommand (``ctx.obj``)."""
 
@@ -109,11 +125,13 @@ class State:
         self.verbose = verbose
 
     def progress(self, total: int | None, desc: str) -> Any:
-        """A tqdm bar on stderr; disabled with ``--quiet`` or when stderr is not a terminal."""
+        """A tqdm bar on stderr; a no-op bar with ``--quiet`` or when stderr is not a
+        terminal (tqdm is not even imported then: it costs 30 ms of start-up)."""
+        if self.quiet or not sys.stderr.isatty():
+            return _NoBar(total)
         from tqdm import tqdm
 
-        disable = self.quiet or not sys.stderr.isatty()
-        return tqdm(total=total, desc=desc, disable=disable, leave=False, file=sys.stderr, unit="")
+        return tqdm(total=total, desc=desc, leave=False, file=sys.stderr, unit="")
 
     def echo(self, text: str = "") -> None:
         """Print a result line on stdout (results always print; ``--quiet`` only hides chatter)."""
