@@ -24,9 +24,10 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
@@ -198,15 +199,24 @@ def zhang_initial(
 
 
 class _Projector:
-    """Casadi expression of the projection of one board point, with exact Jacobians."""
+    """Casadi expression of the projection of one board point, with exact Jacobians,
+    mapped over chunks of ``CHUNK`` points.
 
+    A mapped casadi Function costs time to create in proportion to its size (1.8 ms for
+    1080 points) and each LM run has its own point count, so one chunk-sized map per
+    model is built once and bound to fixed buffers (one set per thread); evaluating n
+    points copies chunks through those buffers."""
+
+    CHUNK: ClassVar[int] = 128
     _cache: ClassVar[dict[str, Any]] = {}
+    _local: ClassVar[threading.local] = threading.local()
 
     def __init__(self, model: str) -> None:
         self.model = model
         if model not in self._cache:
-            self._cache[model] = self._build(model)
-        self.fn_full, self.fn_res = self._cache[model]
+            full, res = self._build(model)
+            self._cache[model] = (full.map(self.CHUNK, "serial"), res.map(self.CHUNK, "serial"))
+        self.map_full, self.map_res = self._cache[model]
         self.nk = len(MODEL_PARAMS[model])
 
     @staticmethod
@@ -252,53 +262,75 @@ class _Projector:
     def evaluator(self, X: np.ndarray) -> _Evaluator:
         return _Evaluator(self, X)
 
+    def slot(self) -> _Slot:
+        """This thread's buffers bound to the chunk-mapped functions of this model."""
+        slots = self._local.__dict__.setdefault("slots", {})
+        if self.model not in slots:
+            slots[self.model] = _Slot(self)
+        return cast(_Slot, slots[self.model])
 
-class _Evaluator:
-    """Casadi functions mapped over a fixed set of n board points, evaluated into
-    preallocated numpy buffers (no per-call conversion)."""
 
-    def __init__(self, proj: _Projector, X: np.ndarray) -> None:
-        n = X.shape[0]
-        self.n, nk = n, proj.nk
-        self.k = np.zeros(nk * n)  # k repeated per point (map input nk x n, column-major)
-        self.p = np.zeros(6 * n)  # poses per point, (n, 6) C order == 6 x n column-major
-        self.X = np.ascontiguousarray(X, dtype=float).reshape(-1).copy()
-        self.uv = np.zeros(2 * n)
-        self.Jk = np.zeros(2 * nk * n)
-        self.Jp = np.zeros(12 * n)
-        self._full = proj.fn_full.map(n, "serial")
-        self._res = proj.fn_res.map(n, "serial")
-        self._bf, self._tf = self._full.buffer()
-        self._br, self._tr = self._res.buffer()
+class _Slot:
+    """Numpy arrays bound (zero-copy) as the inputs and outputs of one chunk evaluation."""
+
+    def __init__(self, proj: _Projector) -> None:
+        C, nk = proj.CHUNK, proj.nk
+        self.k = np.zeros((C, nk))  # C order (C, nk) == nk x C column-major: one column per point
+        self.p = np.zeros((C, 6))
+        self.p[:, 5] = 1.0  # a valid pose for the unused tail of a partial chunk
+        self.X = np.zeros((C, 3))
+        self.uv = np.zeros((C, 2))
+        self.Jk = np.zeros((C, nk, 2))  # per point a 2 x nk Jacobian, column-major
+        self.Jp = np.zeros((C, 6, 2))
+        self._bf, self.trigger_full = proj.map_full.buffer()
+        self._br, self.trigger_res = proj.map_res.buffer()
         for b in (self._bf, self._br):
             for i, a in enumerate((self.k, self.p, self.X)):
-                b.set_arg(i, memoryview(a))  # type: ignore[arg-type]
-        self._br.set_res(0, memoryview(self.uv))  # type: ignore[arg-type]
+                b.set_arg(i, memoryview(a.reshape(-1)))  # type: ignore[arg-type]
+        self._br.set_res(0, memoryview(self.uv.reshape(-1)))  # type: ignore[arg-type]
         for i, a in enumerate((self.uv, self.Jk, self.Jp)):
-            self._bf.set_res(i, memoryview(a))  # type: ignore[arg-type]
+            self._bf.set_res(i, memoryview(a.reshape(-1)))  # type: ignore[arg-type]
 
-    def _load(self, k: np.ndarray, poses_pp: np.ndarray) -> None:
-        self.k.reshape(self.n, -1)[:] = k
-        self.p.reshape(self.n, 6)[:] = poses_pp
+
+class _Evaluator:
+    """The projection and its Jacobians at a fixed set of n board points."""
+
+    def __init__(self, proj: _Projector, X: np.ndarray) -> None:
+        self.proj = proj
+        self.X = np.asarray(X, dtype=float).reshape(-1, 3)
+        self.n = self.X.shape[0]
+
+    def _run(self, k: np.ndarray, poses_pp: np.ndarray, jacobians: bool) -> tuple[np.ndarray, ...]:
+        slot, C, n, nk = self.proj.slot(), self.proj.CHUNK, self.n, self.proj.nk
+        kk = np.broadcast_to(k, (n, nk))  # one intrinsics vector, or one per point
+        uv = np.empty((n, 2))
+        Jk = np.empty((n, nk, 2)) if jacobians else uv
+        Jp = np.empty((n, 6, 2)) if jacobians else uv
+        for s in range(0, n, C):
+            e = min(s + C, n)
+            m = e - s
+            slot.k[:m] = kk[s:e]
+            slot.p[:m] = poses_pp[s:e]
+            slot.X[:m] = self.X[s:e]
+            if jacobians:
+                slot.trigger_full()
+                Jk[s:e] = slot.Jk[:m]
+                Jp[s:e] = slot.Jp[:m]
+            else:
+                slot.trigger_res()
+            uv[s:e] = slot.uv[:m]
+        return uv, Jk, Jp
 
     def residual_uv(self, k: np.ndarray, poses_pp: np.ndarray) -> np.ndarray:
         """Projections (n, 2)."""
-        self._load(k, poses_pp)
-        self._tr()
-        return self.uv.reshape(self.n, 2).copy()
+        return self._run(k, poses_pp, False)[0]
 
     def full(
         self, k: np.ndarray, poses_pp: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Projections (n, 2), d/dk (n, 2, nk), d/dpose (n, 2, 6)."""
-        self._load(k, poses_pp)
-        self._tf()
-        n = self.n
-        return (
-            self.uv.reshape(n, 2).copy(),
-            self.Jk.reshape(n, -1, 2).transpose(0, 2, 1).copy(),
-            self.Jp.reshape(n, 6, 2).transpose(0, 2, 1).copy(),
-        )
+        uv, Jk, Jp = self._run(k, poses_pp, True)
+        return uv, Jk.transpose(0, 2, 1), Jp.transpose(0, 2, 1)
 
 
 # --------------------------------------------------------------------------- options and result
@@ -452,16 +484,43 @@ def _residuals(
     return ev.residual_uv(_k_from_x(prob, xk), poses[pts.view]) - pts.obs
 
 
-def _normal_equations(
+@dataclass
+class _Blocks:
+    """Per-view blocks of the normal equations over [free intrinsics x, 6 pose parameters
+    per view]: the pose columns of a point touch only its own view, so ``JᵀWJ`` is an
+    arrow matrix and each view contributes ``kk``, ``kp``, ``pp`` and ``gk``, ``gp``."""
+
+    kk: np.ndarray  # (V, nkf, nkf)
+    kp: np.ndarray  # (V, nkf, 6)
+    pp: np.ndarray  # (V, 6, 6)
+    gk: np.ndarray  # (V, nkf)  Jᵀ W r, intrinsics part
+    gp: np.ndarray  # (V, 6)
+    rr: np.ndarray  # (V,) Σ W r² per view
+
+    def assemble(self) -> tuple[np.ndarray, np.ndarray]:
+        V, nkf = self.kk.shape[0], self.kk.shape[1]
+        A = np.zeros((nkf + 6 * V, nkf + 6 * V))
+        g = np.zeros(nkf + 6 * V)
+        A[:nkf, :nkf] = self.kk.sum(axis=0)
+        g[:nkf] = self.gk.sum(axis=0)
+        for v in range(V):
+            c = nkf + 6 * v
+            A[:nkf, c : c + 6] = self.kp[v]
+            A[c : c + 6, :nkf] = self.kp[v].T
+            A[c : c + 6, c : c + 6] = self.pp[v]
+            g[c : c + 6] = self.gp[v]
+        return A, g
+
+
+def _blocks(
     ev: _Evaluator,
     prob: _Problem,
     pts: _Points,
     xk: np.ndarray,
     poses: np.ndarray,
     w: np.ndarray | None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Residuals (n, 2), ``JᵀWJ`` and ``JᵀWr`` over [free intrinsics, 6 per view], built
-    from per-point blocks (the pose columns of one point touch only its view)."""
+) -> tuple[np.ndarray, _Blocks]:
+    """Residuals (n, 2) and the per-view blocks of the (weighted) normal equations."""
     uv, Jk, Jp = ev.full(_k_from_x(prob, xk), poses[pts.view])
     r = uv - pts.obs
     Jx = Jk @ _dk_dx(prob)  # (n, 2, nkf)
@@ -470,34 +529,65 @@ def _normal_equations(
         Jx, Jp, rw = Jx * sw, Jp * sw, r * sw[:, :, 0]
     else:
         rw = r
+    # Each view's rows of [Jx | Jp] are contiguous: one (2 n_v x (nkf + 6)) product per view.
     nkf, V = Jx.shape[2], pts.n_views
-    A = np.zeros((nkf + 6 * V, nkf + 6 * V))
-    g = np.zeros(nkf + 6 * V)
-    A[:nkf, :nkf] = np.einsum("nik,nil->kl", Jx, Jx)
-    g[:nkf] = np.einsum("nik,ni->k", Jx, rw)
-    Akp = np.add.reduceat(np.einsum("nik,nil->nkl", Jx, Jp), pts.starts, axis=0)  # (V, nkf, 6)
-    App = np.add.reduceat(np.einsum("nik,nil->nkl", Jp, Jp), pts.starts, axis=0)  # (V, 6, 6)
-    gp = np.add.reduceat(np.einsum("nik,ni->nk", Jp, rw), pts.starts, axis=0)  # (V, 6)
+    J = np.concatenate([Jx, Jp], axis=2).reshape(-1, nkf + 6)
+    rv = rw.reshape(-1)
+    bounds = np.append(pts.starts, len(r)) * 2
+    M = np.empty((V, nkf + 6, nkf + 6))
+    gv = np.empty((V, nkf + 6))
     for v in range(V):
-        c = nkf + 6 * v
-        A[:nkf, c : c + 6] = Akp[v]
-        A[c : c + 6, :nkf] = Akp[v].T
-        A[c : c + 6, c : c + 6] = App[v]
-        g[c : c + 6] = gp[v]
+        Jv, rvv = J[bounds[v] : bounds[v + 1]], rv[bounds[v] : bounds[v + 1]]
+        M[v] = Jv.T @ Jv
+        gv[v] = Jv.T @ rvv
+    return r, _Blocks(
+        kk=M[:, :nkf, :nkf],
+        kp=M[:, :nkf, nkf:],
+        pp=M[:, nkf:, nkf:],
+        gk=gv[:, :nkf],
+        gp=gv[:, nkf:],
+        rr=np.add.reduceat(np.sum(rw * rw, axis=1), pts.starts),
+    )
+
+
+def _normal_equations(
+    ev: _Evaluator,
+    prob: _Problem,
+    pts: _Points,
+    xk: np.ndarray,
+    poses: np.ndarray,
+    w: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Residuals (n, 2), ``JᵀWJ`` and ``JᵀWr`` over [free intrinsics, 6 per view]."""
+    r, b = _blocks(ev, prob, pts, xk, poses, w)
+    A, g = b.assemble()
     return r, A, g
 
 
-def _evaluate(
-    prob: _Problem, k: np.ndarray, poses: np.ndarray, *, jacobian: bool
-) -> tuple[np.ndarray, np.ndarray | None, _Points]:
-    """Residuals (n, 2) at full intrinsics ``k`` and, with ``jacobian``, the unweighted ``JᵀJ``."""
+def _evaluate(prob: _Problem, k: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, _Points]:
+    """Residuals (n, 2) at full intrinsics ``k``."""
     pts = _points(prob)
     ev = _Projector(prob.model).evaluator(pts.X)
-    xk = k[prob.free]
-    if not jacobian:
-        return _residuals(ev, prob, pts, xk, poses), None, pts
-    r, A, _ = _normal_equations(ev, prob, pts, xk, poses, None)
-    return r, A, pts
+    return _residuals(ev, prob, pts, k[prob.free], poses), pts
+
+
+def _evaluate_blocks(
+    prob: _Problem, k: np.ndarray, poses: np.ndarray
+) -> tuple[np.ndarray, _Blocks, _Points]:
+    """Residuals (n, 2) and the unweighted per-view normal-equation blocks at ``k``."""
+    pts = _points(prob)
+    ev = _Projector(prob.model).evaluator(pts.X)
+    r, b = _blocks(ev, prob, pts, k[prob.free], poses, None)
+    return r, b, pts
+
+
+# Marquardt damping starts small (the problem is nearly linear once started: with 1e-3 and
+# slow decrease, the correlated distortion terms crept for 10 iterations instead of 3), and
+# iterations stop once a step lowers χ² (cost in units of the residual variance) by less
+# than _LM_TOL_CHI2: the parameters then move by ~0.01σ and the next step by far less.
+_LM_LAMBDA0 = 1e-7
+_LM_DOWN = 10.0
+_LM_TOL_CHI2 = 1e-4
 
 
 def _lm(
@@ -524,10 +614,11 @@ def _lm(
     x = np.concatenate([xk, poses.reshape(-1)])
     r = _residuals(ev, prob, pts, x[:nkf], x[nkf:].reshape(-1, 6))
     c = cost(r)
-    lam = 1e-3
+    lam = _LM_LAMBDA0
     it = 0
-    rel = 1.0
-    while it < max_iter:
+    m = r.size  # residual count: Δχ² of a step ≈ Δcost · m / cost
+    converged = False
+    while it < max_iter and not converged:
         it += 1
         _, A, g = _normal_equations(ev, prob, pts, x[:nkf], x[nkf:].reshape(-1, 6), weights(r))
         D = np.diag(np.maximum(np.diag(A), 1e-12))
@@ -539,17 +630,21 @@ def _lm(
             except np.linalg.LinAlgError:
                 lam *= 10
                 continue
+            predicted = -(g @ step + 0.5 * step @ A @ step)  # decrease of the quadratic model
+            if predicted * m < _LM_TOL_CHI2 * max(c, 1e-300):
+                converged = True  # at the optimum up to rounding: nothing left to gain
+                break
             xn = x + step
             rn = _residuals(ev, prob, pts, xn[:nkf], xn[nkf:].reshape(-1, 6))
             cn = cost(rn)
             if np.isfinite(cn) and cn <= c:
-                rel = (c - cn) / max(c, 1e-300)
+                converged = (c - cn) * m < _LM_TOL_CHI2 * max(c, 1e-300)
                 x, r, c = xn, rn, cn
-                lam = max(lam / 3, 1e-12)
+                lam = max(lam / _LM_DOWN, 1e-15)
                 improved = True
                 break
             lam *= 5
-        if not improved or rel < 1e-10 or np.linalg.norm(step) < 1e-12 * (1 + np.linalg.norm(x)):
+        if not improved or np.linalg.norm(step) < 1e-12 * (1 + np.linalg.norm(x)):
             break
     if not np.isfinite(c):
         raise ConvergenceError("intrinsics refinement diverged (non-finite reprojection error)")
@@ -701,7 +796,7 @@ def calibrate(
         ms = [masks[i] for i in active]
         k, P, prob, info = _solve(vs, ms, opts.model, opts, k, poses[active])
         poses[active] = P
-        r, _, pts = _evaluate(prob, k, P, jacobian=False)
+        r, pts = _evaluate(prob, k, P)
         va, pa = pts.view, pts.point
         e = np.linalg.norm(r, axis=1)
         sigma = float(np.median(e) / np.sqrt(2 * np.log(2)))
@@ -768,8 +863,8 @@ def calibrate(
         k, P, prob, info = _solve(
             vs, ms, opts.model, dataclasses.replace(opts, huber_px=1e6), k, poses[active]
         )
-    e2, JtJ, pts = _evaluate(prob, k, P, jacobian=True)
-    assert JtJ is not None
+    e2, blocks, pts = _evaluate_blocks(prob, k, P)
+    JtJ, _ = blocks.assemble()
     va, pa = pts.view, pts.point
     e = np.linalg.norm(e2, axis=1)
     m, n = 2 * e2.shape[0], JtJ.shape[0]
@@ -835,10 +930,20 @@ def calibrate(
     _projection_uncertainty(result, camera, cov_k, vs)
     if opts.cross_validation_folds >= 2 and len(vs) >= 4:
         say("cross-validation")
-        result.cross_validation = _cross_validate(vs, ms, opts, k, P, image_size)
+        result.cross_validation = _cross_validate(prob, blocks, k, P, opts.cross_validation_folds)
     if opts.model_check and opts.model == "plumb_bob":
         say("model check")
-        result.model_check = _model_check(vs, ms, opts, k, P, result)
+        start = (k, P)
+        if not opts.fix_k3 and prob.free[8]:
+            # Warm start: the optimum with k3 held at 0, to first order — move every
+            # parameter along its covariance with k3 (a Gauss–Newton step on the constraint).
+            i3 = int(np.count_nonzero(prob.free[:8]))
+            x = np.concatenate([k[prob.free], P.reshape(-1)])
+            x = x - cov_x[:, i3] * (x[i3] / cov_x[i3, i3])
+            k_alt = _k_from_x(prob, x[:nkf])
+            k_alt[8] = 0.0
+            start = (k_alt, x[nkf:].reshape(-1, 6))
+        result.model_check = _model_check(vs, ms, opts, start[0], start[1], result)
     _warn(result, opts)
     return result
 
@@ -895,49 +1000,70 @@ def _projection_uncertainty(
 
 
 def _cross_validate(
-    vs: list[ViewObservation],
-    ms: list[np.ndarray],
-    opts: CalibrationOptions,
-    k: np.ndarray,
-    P: np.ndarray,
-    size: tuple[int, int],
+    prob: _Problem, b: _Blocks, k: np.ndarray, P: np.ndarray, folds: int
 ) -> dict[str, Any]:
-    import cv2
+    """k-fold cross-validation over views (view i is held out in fold i mod k): each
+    fold's intrinsics refitted to the training views (plain least squares), each held-out
+    view's pose fitted to those intrinsics, then its corners projected.
 
-    n = len(vs)
-    folds = min(opts.cross_validation_folds, n)
+    The refits start from one Gauss–Newton step off the optimum of all views, taken with
+    the training views' normal equations (poses eliminated by their Schur complements):
+    there the training views' gradient is minus the held-out views', and the step lands
+    on the training optimum to ~1e-3 px in fx on ordinary sets, so the refit usually
+    stops after one Jacobian (the refit is kept for strongly non-linear models: a rational
+    lens on a wide-angle set moved a further 0.07 px). ``heldout_rms_px`` is the RMS
+    distance of the held-out corners.
+    """
+    n = len(prob.views)
+    folds = min(folds, n)
     idx = np.arange(n)
+    pp_inv = np.linalg.inv(b.pp)  # (V, 6, 6)
+    W = np.einsum("vkp,vpq->vkq", b.kp, pp_inv)
+    S = b.kk - np.einsum("vkq,vlq->vkl", W, b.kp)  # per-view Schur complements
+    s = b.gk - np.einsum("vkq,vq->vk", W, b.gp)
+    xk = k[prob.free]
     fx, fy, held = [], [], []
     for f in range(folds):
         test = idx[f::folds]
         train = np.setdiff1d(idx, test)
         if len(train) < 3:
             continue
-        kf, _, _, _ = _solve(
-            [vs[i] for i in train],
-            [ms[i] for i in train],
-            opts.model,
-            dataclasses.replace(opts, huber_px=1e6),
-            k,
-            P[train],
-            max_iter=6,
+        try:
+            dx = -np.linalg.solve(S[train].sum(axis=0), s[train].sum(axis=0))
+        except np.linalg.LinAlgError:
+            dx = np.zeros_like(xk)  # let the refit find its way
+        dp = -np.einsum("vpq,vq->vp", pp_inv, b.gp + np.einsum("vkp,k->vp", b.kp, dx))
+        tp = dataclasses.replace(
+            prob, views=[prob.views[i] for i in train], masks=[prob.masks[i] for i in train]
         )
-        cam = _camera_from_k(opts.model, kf, size)
+        try:
+            xf, _, _ = _lm(tp, xk + dx, P[train] + dp[train], huber_px=1e6, max_iter=30)
+        except ConvergenceError:
+            continue
+        kf = _k_from_x(prob, xf)
         fx.append(kf[0])
         fy.append(kf[1])
-        for i in test:
-            obj = vs[i].object_points[ms[i]]
-            img = vs[i].image_points[ms[i]]
-            und = cam.undistort_points(img)
-            if not np.all(np.isfinite(und)):
-                continue
-            ok, rv, tv = cv2.solvePnP(obj, und, cam.K, None, flags=cv2.SOLVEPNP_ITERATIVE)
-            if not ok:
-                continue
-            rv, tv = cv2.solvePnPRefineLM(obj, und, cam.K, None, rv, tv)
-            T = _T(np.concatenate([rv.ravel(), tv.ravel()]))
-            proj = cam.project((T[:3, :3] @ obj.T).T + T[:3, 3])
-            held.append(np.sum((proj - img) ** 2, axis=1))
+        # Held-out poses: the linearised pose for the step dx, refined with the fold's
+        # intrinsics fixed, and the corners' exact residuals.
+        dp_test = -np.einsum(
+            "vpq,vq->vp",
+            pp_inv[test],
+            b.gp[test] + np.einsum("vkp,k->vp", b.kp[test], kf[prob.free] - xk),
+        )
+        hp = _Problem(
+            model=prob.model,
+            k_full=kf,
+            free=np.zeros(kf.size, dtype=bool),
+            tie_fy=False,
+            views=[prob.views[i] for i in test],
+            masks=[prob.masks[i] for i in test],
+        )
+        try:
+            _, Pt, _ = _lm(hp, np.zeros(0), P[test] + dp_test, huber_px=1e6, max_iter=30)
+        except ConvergenceError:
+            continue
+        r, _ = _evaluate(hp, kf, Pt)
+        held.append(np.sum(r**2, axis=1))
     all_held = np.concatenate(held) if held else np.array([np.nan])
     return {
         "folds": folds,
@@ -957,13 +1083,14 @@ def _model_check(
     P: np.ndarray,
     res: IntrinsicsResult,
 ) -> dict[str, Any]:
-    """Refit with k3 toggled and compare the residual σ (an F-test-like comparison)."""
+    """Refit with k3 toggled, starting from (k, P), and compare the residual σ (an
+    F-test-like comparison)."""
     alt = dataclasses.replace(opts, fix_k3=not opts.fix_k3, huber_px=1e6)
     k_alt = k.copy()
     if opts.fix_k3 is False:
         k_alt[8] = 0.0
     ka, Pa, prob, _ = _solve(vs, ms, opts.model, alt, k_alt, P, max_iter=30)
-    r, _, _ = _evaluate(prob, ka, Pa, jacobian=False)
+    r, _ = _evaluate(prob, ka, Pa)
     dof = 2 * r.shape[0] - (int(prob.free.sum()) + 6 * len(vs))
     rms_alt = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
     out: dict[str, Any] = {
@@ -1030,6 +1157,13 @@ def _warn(res: IntrinsicsResult, opts: CalibrationOptions) -> None:
     ):
         w.append(
             f"cross-validation: fx varies by {cv['fx_std_px']:.2f} px across folds, far more than its 1σ {res.std['fx']:.2f} px: some views disagree"
+        )
+    if cv and cv.get("heldout_rms_px", 0) > 2 * res.rms_px:
+        w.append(
+            f"cross-validation: held-out corners reproject at {cv['heldout_rms_px']:.3f} px RMS, "
+            f"{cv['heldout_rms_px'] / res.rms_px:.1f}x the fit's {res.rms_px:.3f} px: the model does not "
+            "predict views it was not fitted to (too many distortion terms for the views' coverage, "
+            "or views that disagree); try a simpler model or add views that fill the image"
         )
 
 

@@ -47,6 +47,49 @@ def test_recovers_truth_within_3_sigma_and_noise_comes_back(rng):
     ] == pytest.approx(NOISE * np.sqrt(2), rel=0.15)
 
 
+@pytest.mark.parametrize("model", ["plumb_bob", "fisheye"])
+def test_cross_validation_folds_are_full_refits(rng, model):
+    """Each fold's intrinsics (warm-started from a Gauss–Newton step) equal an independent
+    calibration of the training views, and the held-out RMS equals the one computed with
+    poses fitted to those intrinsics by OpenCV's PnP."""
+    import cv2
+
+    cam = CAM
+    if model == "fisheye":
+        cam = dataclasses.replace(
+            CAM, model="fisheye", dist=np.array([-0.02, 0.01, -0.003, 0.0005])
+        )
+    obs, _ = synthetic_observations(cam, CHECKER, 15, rng, noise_px=NOISE)
+    opts = CalibrationOptions(model=model, model_check=False)
+    res = calibrate(obs, cam.size, options=opts)
+    cv = res.cross_validation
+    assert not res.rejected_corners and cv["folds"] == 5
+    idx = np.arange(len(obs))
+    held = []
+    for f in range(5):
+        test = idx[f::5]
+        ref = calibrate(
+            [obs[i] for i in idx if i not in test],
+            cam.size,
+            options=dataclasses.replace(opts, cross_validation_folds=0),
+        )
+        assert not ref.rejected_corners
+        # Converged to 0.01σ (the LM's stopping rule) on both sides.
+        assert cv["fx_px"][f] == pytest.approx(ref.camera.fx, abs=0.02 * res.std["fx"])
+        assert cv["fy_px"][f] == pytest.approx(ref.camera.fy, abs=0.02 * res.std["fy"])
+        for i in test:
+            o = obs[i]
+            und = ref.camera.undistort_points(o.image_points)
+            _, rv, tv = cv2.solvePnP(o.object_points, und, ref.camera.K, None)
+            rv, tv = cv2.solvePnPRefineLM(o.object_points, und, ref.camera.K, None, rv, tv)
+            Xc = transform_points(
+                make_transform(matrix_from_rotvec(rv.ravel()), tv.ravel()), o.object_points
+            )
+            held.append(np.sum((ref.camera.project(Xc) - o.image_points) ** 2, axis=1))
+    # PnP on undistorted points minimises a slightly different error: agree to 1 %.
+    assert cv["heldout_rms_px"] == pytest.approx(np.sqrt(np.mean(np.concatenate(held))), rel=0.01)
+
+
 def test_sigma_is_honest_over_seeded_sets():
     """Over 24 seeded sets the true error lies within 3σ for >= 95 % of fx, fy, cx, cy."""
     inside, total, z = 0, 0, []
