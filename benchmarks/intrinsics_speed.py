@@ -8,8 +8,8 @@ detection runs in parallel threads.
 
 Two sets of 20 images of 1280x720 rendered by `calibkit synth intrinsics`: "clean"
 (flat background, fast detection) and "clutter" (cluttered scene, detection costs as in
-real images). Each command runs --repeat times; the median wall time is reported.
-Target: calibkit <= 1.5x the plain script.
+real images). The commands run --repeat times each, interleaved, after a discarded warm-up
+run; the median wall time is reported. Target: calibkit <= 1.5x the plain script.
 
 Run: .venv/bin/python benchmarks/intrinsics_speed.py [--repeat 3]
 """
@@ -17,6 +17,7 @@ Run: .venv/bin/python benchmarks/intrinsics_speed.py [--repeat 3]
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -42,18 +43,23 @@ fs = cv2.FileStorage(sys.argv[2], cv2.FILE_STORAGE_WRITE); fs.write('camera_matr
 REPO = Path(__file__).resolve().parents[1]
 
 
-def wall(cmd: list[str], repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+def walls(cmds: dict[str, list[str]], repeat: int) -> dict[str, list[float]]:
+    """Wall times of each command, run interleaved (a drift in the machine's load hits
+    all of them alike) after one discarded warm-up run each (page cache, .pyc files)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    times: dict[str, list[float]] = {k: [] for k in cmds}
+    for i in range(repeat + 1):
+        for name, cmd in cmds.items():
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, env=env)
+            if i:
+                times[name].append(time.perf_counter() - t0)
+    return times
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     calibkit = [sys.executable, "-m", "calibkit.cli.main", "--quiet"]
     with tempfile.TemporaryDirectory() as d:
@@ -77,46 +83,40 @@ def main() -> None:
                 ],
                 check=True,
             )
-            t_plain = wall(
-                [sys.executable, str(script), str(data / "images"), str(Path(d) / "cv.yml")],
+            ck = [
+                *calibkit,
+                "intrinsics",
+                "--target",
+                str(REPO / "targets" / "checkerboard_9x6_25mm.yaml"),
+                "--images",
+                str(data / "images"),
+                "-o",
+                str(Path(d) / "cam.yaml"),
+            ]
+            t = walls(
+                {
+                    "plain": [
+                        sys.executable,
+                        str(script),
+                        str(data / "images"),
+                        str(Path(d) / "cv.yml"),
+                    ],
+                    "calibkit": ck,
+                    "calibkit -j 1": [*ck, "-j", "1"],
+                },
                 args.repeat,
             )
-            t_ck = wall(
-                [
-                    *calibkit,
-                    "intrinsics",
-                    "--target",
-                    str(REPO / "targets" / "checkerboard_9x6_25mm.yaml"),
-                    "--images",
-                    str(data / "images"),
-                    "-o",
-                    str(Path(d) / "cam.yaml"),
-                ],
-                args.repeat,
-            )
-            t_ck1 = wall(
-                [
-                    *calibkit,
-                    "intrinsics",
-                    "--target",
-                    str(REPO / "targets" / "checkerboard_9x6_25mm.yaml"),
-                    "--images",
-                    str(data / "images"),
-                    "-o",
-                    str(Path(d) / "cam.yaml"),
-                    "-j",
-                    "1",
-                ],
-                args.repeat,
-            )
-            print(f"{preset}: 20 images 1280x720, median of {args.repeat}")
-            print(f"  plain OpenCV script:               {t_plain:6.2f} s")
+            med = {k: statistics.median(v) for k, v in t.items()}
+            print(f"{preset}: 20 images 1280x720, median (min) of {args.repeat} interleaved runs")
             print(
-                f"  calibkit intrinsics (all cores):   {t_ck:6.2f} s   ratio {t_ck / t_plain:.2f} (target <= 1.5)"
+                f"  plain OpenCV script:               {med['plain']:6.2f} s ({min(t['plain']):.2f})"
             )
-            print(
-                f"  calibkit intrinsics (-j 1):        {t_ck1:6.2f} s   ratio {t_ck1 / t_plain:.2f}"
-            )
+            for name, label in (("calibkit", "all cores"), ("calibkit -j 1", "-j 1")):
+                ratio = med[name] / med["plain"]
+                target = "  (target <= 1.5)" if name == "calibkit" else ""
+                print(
+                    f"  calibkit intrinsics ({label + '):':<11}{med[name]:8.2f} s ({min(t[name]):.2f})   ratio {ratio:.2f}{target}"
+                )
 
 
 if __name__ == "__main__":

@@ -63,18 +63,18 @@ MODEL_PARAMS = {
 # --------------------------------------------------------------------------- closed form
 
 
-def _pose_from_homography(K: np.ndarray, H: np.ndarray) -> np.ndarray:
-    Ki = np.linalg.inv(K)
-    h1, h2, h3 = (Ki @ H).T
-    lam = 1.0 / np.linalg.norm(h1)
-    if (lam * h3)[2] < 0:
-        lam = -lam
-    r1, r2 = lam * h1, lam * h2
-    R = nearest_rotation(np.column_stack([r1, r2, np.cross(r1, r2)]))
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = lam * h3
-    return T
+def _poses_from_homographies(K: np.ndarray, Hs: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """``T_cam_target`` of each board from its homography (board plane z = 0) and ``K``."""
+    G = np.linalg.inv(K) @ np.asarray(Hs)  # (V, 3, 3): columns h1, h2, h3 up to scale
+    h1, h2, h3 = G[:, :, 0], G[:, :, 1], G[:, :, 2]
+    lam = 1.0 / np.linalg.norm(h1, axis=1)
+    lam = np.where(lam * h3[:, 2] < 0, -lam, lam)  # the board in front of the camera
+    r1, r2 = lam[:, None] * h1, lam[:, None] * h2
+    R = nearest_rotation(np.stack([r1, r2, np.cross(r1, r2)], axis=2))
+    T = np.tile(np.eye(4), (len(G), 1, 1))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = lam[:, None] * h3
+    return list(T)
 
 
 def _focal_only(Hs: Sequence[np.ndarray]) -> np.ndarray | None:
@@ -124,12 +124,11 @@ def zhang_initial(
     s = 2.0 / (w + h)
     N = np.array([[s, 0, -s * (w - 1) / 2], [0, s, -s * (h - 1) / 2], [0, 0, 1]])
     K_nominal = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1]])  # f ≈ (w+h)/2 px, centred
-    Hs, tilts = [], []
-    for v in views:
-        H = N @ homography_dlt(v.object_points[:, :2], v.image_points)
-        Hs.append(H)
-        T = _pose_from_homography(K_nominal, H)
-        tilts.append(float(np.degrees(np.arccos(np.clip(abs(T[2, 2]), 0, 1)))))
+    Hs = [N @ homography_dlt(v.object_points[:, :2], v.image_points) for v in views]
+    tilts = [
+        float(np.degrees(np.arccos(np.clip(abs(T[2, 2]), 0, 1))))
+        for T in _poses_from_homographies(K_nominal, Hs)
+    ]
     if max(tilts) < 3.0:
         raise DegenerateError(
             f"the boards are nearly parallel to the image plane in all {len(views)} views (largest tilt {max(tilts):.1f}°): "
@@ -191,7 +190,7 @@ def zhang_initial(
         K = np.linalg.inv(N) @ Kn
         K /= K[2, 2]
         K[0, 1] = 0.0
-        out.append((K, [_pose_from_homography(Kn, H) for H in Hs]))
+        out.append((K, _poses_from_homographies(Kn, Hs)))
     return out, tilts
 
 
@@ -771,6 +770,10 @@ def calibrate(
     say("closed-form initialisation")
     starts, _ = zhang_initial(usable, image_size)
     masks = [np.ones(v.n_points, dtype=bool) for v in usable]
+    # The detector's own corner noise (lattice third differences), when it measured it.
+    lattice = [v.lattice_rms_px for v in usable if v.lattice_rms_px is not None]
+    noise = float(np.median(lattice)) if lattice else float("nan")
+    n_corners = sum(v.n_points for v in usable)
     best = None
     for (
         K0,
@@ -785,6 +788,10 @@ def calibrate(
             continue
         if best is None or info["cost"] < best[2]:
             best = (kc, pc, info["cost"])
+        # A start that already fits the corners to twice the detector's noise (the fit's σ
+        # is ~1.3x the lattice estimate) leaves no room for a better minimum: skip the rest.
+        if np.sqrt(info["cost"] / n_corners) <= 2 * noise:
+            break
     if best is None:
         raise ConvergenceError("intrinsics refinement diverged from every closed-form start")
     k, poses = best[0], best[1]
