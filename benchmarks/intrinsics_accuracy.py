@@ -115,6 +115,7 @@ def main() -> None:
     for preset in args.presets.split(","):
         errs: dict[str, list[float]] = {"opencv_classic": [], "opencv_sb": [], "calibkit": []}
         crms: dict[str, list[float]] = {k: [] for k in errs}
+        signed: dict[str, list[np.ndarray]] = {k: [] for k in errs}
         t0 = time.perf_counter()
         for seed in range(args.seeds):
             with tempfile.TemporaryDirectory() as d:
@@ -131,6 +132,7 @@ def main() -> None:
                         else opencv_pipeline(files, sb=name == "opencv_sb")
                     )
                     crms[name].append(corner_rms(cam, truth, found))
+                    signed[name].append(est - t if est is not None else np.full(4, np.nan))
                     errs[name].append(
                         float(np.mean(np.abs(est - t))) if est is not None else float("nan")
                     )
@@ -149,6 +151,13 @@ def main() -> None:
             print(
                 f"  {k:15s} {v:8.3f} px   (failed sets: {failed[k]}; corners vs rendered truth: "
                 f"RMS {np.nanmean(crms[k]):.4f} px over the corners each pipeline used)"
+            )
+        for k, v in signed.items():
+            a = np.array(v)
+            m, se = np.nanmean(a, axis=0), np.nanstd(a, axis=0, ddof=1) / np.sqrt(len(a))
+            print(
+                f"  {k:15s} signed error (bias) fx fy cx cy: "
+                + "  ".join(f"{mm:+.3f}±{ss:.3f}" for mm, ss in zip(m, se, strict=True))
             )
         # paired differences: is calibkit's error different from the best OpenCV pipeline's?
         bk = "opencv_classic" if mean["opencv_classic"] <= mean["opencv_sb"] else "opencv_sb"

@@ -11,7 +11,12 @@ derivatives, outlier rejection, uncertainty, coverage and cross-validation.
    times the robust noise estimate (Rayleigh median; never below
    ``corner_threshold_floor_px``), and whole views whose RMS
    exceeds ``view_threshold_ratio`` times the median view RMS, until nothing changes.
-4. Covariance ``σ̂² (JᵀJ)⁻¹`` at the optimum (σ̂² = SSR / dof); 1σ of every
+4. Variance components (``view_weights``): corner noise differs several-fold between
+   views (near, sharp boards against far, tilted ones), so the inliers are refitted
+   with each view weighted by 1/σ_v² of its own residuals (shrunk towards the pooled σ),
+   twice. On rendered sets this halved the intrinsics error of hard sets and lowered
+   it on clean ones (benchmarks/intrinsics_accuracy.py).
+5. Covariance ``s² (JᵀWJ)⁻¹`` at the optimum (s² = weighted SSR / dof); 1σ of every
    parameter; projection uncertainty over the image; k-fold cross-validation of
    the focal length; coverage grid and view-tilt checks; a model check (would k3,
    or dropping it, change the fit?).
@@ -358,6 +363,7 @@ class CalibrationOptions:
     min_points_per_view: int = 6
     max_rejection_rounds: int = 6
     max_iterations: int = 100
+    view_weights: bool = True  # weight each view by its own corner noise (variance components)
     cross_validation_folds: int = 5
     coverage_grid: tuple[int, int] = (8, 6)
     model_check: bool = True
@@ -426,6 +432,7 @@ class _Problem:
     views: list[ViewObservation]
     masks: list[np.ndarray]  # per view: inlier corners
     aspect: float = 1.0  # fy / fx when tie_fy
+    view_sigma: np.ndarray | None = None  # per view: corner noise σ (px) weighting it; None: 1
 
 
 def _k_from_x(prob: _Problem, xk: np.ndarray) -> np.ndarray:
@@ -456,6 +463,7 @@ class _Points:
     point: np.ndarray  # (n,) index into that view's points
     starts: np.ndarray  # (n_views,) first row of each view's segment
     n_views: int
+    w: np.ndarray  # (n,) weight of each corner's residual, 1 / σ² of its view
 
 
 def _points(prob: _Problem) -> _Points:
@@ -471,8 +479,15 @@ def _points(prob: _Problem) -> _Points:
     if np.any(counts == 0):
         raise DegenerateError("a view has no inlier corners left")
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    vs = np.ones(len(prob.views)) if prob.view_sigma is None else np.asarray(prob.view_sigma)
     return _Points(
-        np.concatenate(X), np.concatenate(obs), view, np.concatenate(pid), starts, len(prob.views)
+        np.concatenate(X),
+        np.concatenate(obs),
+        view,
+        np.concatenate(pid),
+        starts,
+        len(prob.views),
+        1.0 / vs[view] ** 2,
     )
 
 
@@ -573,10 +588,11 @@ def _evaluate(prob: _Problem, k: np.ndarray, poses: np.ndarray) -> tuple[np.ndar
 def _evaluate_blocks(
     prob: _Problem, k: np.ndarray, poses: np.ndarray
 ) -> tuple[np.ndarray, _Blocks, _Points]:
-    """Residuals (n, 2) and the unweighted per-view normal-equation blocks at ``k``."""
+    """Residuals (n, 2) and the per-view normal-equation blocks at ``k`` (weighted by the
+    views' noise when the problem has it; no robust loss)."""
     pts = _points(prob)
     ev = _Projector(prob.model).evaluator(pts.X)
-    r, b = _blocks(ev, prob, pts, k[prob.free], poses, None)
+    r, b = _blocks(ev, prob, pts, k[prob.free], poses, pts.w)
     return r, b, pts
 
 
@@ -599,15 +615,17 @@ def _lm(
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Levenberg–Marquardt with Huber IRLS weights on each corner's 2D residual."""
 
+    pts = _points(prob)
+
     def weights(r: np.ndarray) -> np.ndarray:
         e = np.linalg.norm(r, axis=1)
-        return np.where(e <= huber_px, 1.0, huber_px / np.maximum(e, 1e-300))
+        return pts.w * np.where(e <= huber_px, 1.0, huber_px / np.maximum(e, 1e-300))
 
     def cost(r: np.ndarray) -> float:
         e = np.linalg.norm(r, axis=1)
-        return float(np.sum(np.where(e <= huber_px, 0.5 * e**2, huber_px * (e - 0.5 * huber_px))))
+        h = np.where(e <= huber_px, 0.5 * e**2, huber_px * (e - 0.5 * huber_px))
+        return float(np.sum(pts.w * h))
 
-    pts = _points(prob)
     ev = _Projector(prob.model).evaluator(pts.X)
     nkf = xk.size
     x = np.concatenate([xk, poses.reshape(-1)])
@@ -685,8 +703,10 @@ def _solve(
     *,
     stages: tuple[int, ...] = (2,),
     max_iter: int | None = None,
+    view_sigma: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, _Problem, dict[str, Any]]:
-    """LM from (k0, poses0); stage 1 frees only k1, k2 of the distortion, stage 2 all."""
+    """LM from (k0, poses0); stage 1 frees only k1, k2 of the distortion, stage 2 all;
+    residuals weighted by 1 / ``view_sigma``² of their view when given."""
     k = k0.copy()
     poses = poses0.copy()
     info: dict[str, Any] = {}
@@ -699,6 +719,7 @@ def _solve(
             views=views,
             masks=masks,
             aspect=k[1] / k[0] if opts.fix_aspect else 1.0,
+            view_sigma=view_sigma,
         )
         xk, poses, info = _lm(
             prob,
@@ -709,6 +730,17 @@ def _solve(
         )
         k = _k_from_x(prob, xk)
     return k, poses, prob, info
+
+
+def _view_noise(r: np.ndarray, pts: _Points, prior_dof: float = 10.0) -> np.ndarray:
+    """Per-view corner noise σ (px per coordinate) from residuals: each view's sum of
+    squares over its 2 n - 6 degrees of freedom, shrunk towards the pooled σ with
+    ``prior_dof`` pseudo-observations (a view of 12 corners does not get a weight from 18
+    residuals alone)."""
+    ss = np.bincount(pts.view, weights=np.sum(r**2, axis=1), minlength=pts.n_views)
+    dof = np.maximum(2 * np.bincount(pts.view, minlength=pts.n_views) - 6, 1)
+    pooled = ss.sum() / dof.sum()
+    return np.sqrt((ss + prior_dof * pooled) / (dof + prior_dof))
 
 
 def _camera_from_k(
@@ -870,6 +902,23 @@ def calibrate(
         k, P, prob, info = _solve(
             vs, ms, opts.model, dataclasses.replace(opts, huber_px=1e6), k, poses[active]
         )
+    view_sigma = None
+    if opts.view_weights:
+        # Variance components: each view's corners are weighted by 1/σ² of that view's own
+        # residuals (corner noise differs by 4x between near, sharp boards and far, tilted
+        # ones); two rounds of re-estimation converge.
+        for _ in range(2):
+            r_, pts_ = _evaluate(prob, k, P)
+            view_sigma = _view_noise(r_, pts_)
+            k, P, prob, info = _solve(
+                vs,
+                ms,
+                opts.model,
+                dataclasses.replace(opts, huber_px=1e6),
+                k,
+                P,
+                view_sigma=view_sigma,
+            )
     e2, blocks, pts = _evaluate_blocks(prob, k, P)
     JtJ, _ = blocks.assemble()
     va, pa = pts.view, pts.point
@@ -879,7 +928,7 @@ def calibrate(
     if dof <= 0:
         raise DegenerateError(f"{m // 2} points cannot determine {n} parameters; record more views")
     ssr = float(np.sum(e2**2))
-    s2 = ssr / dof
+    s2 = float(blocks.rr.sum()) / dof  # weighted: ≈ 1 when the views' σ are right
     try:
         cov_x = s2 * np.linalg.inv(JtJ)
     except np.linalg.LinAlgError:
@@ -901,6 +950,7 @@ def calibrate(
             {
                 "name": v.name,
                 "rms_px": float(np.sqrt(np.mean(e[sel] ** 2))),
+                **({} if view_sigma is None else {"sigma_px": float(view_sigma[i])}),
                 "n_points": int(sel.sum()),
                 "method": v.method,
             }
@@ -911,7 +961,7 @@ def calibrate(
     result = IntrinsicsResult(
         camera=camera,
         rms_px=float(np.sqrt(np.mean(e**2))),
-        sigma_px=float(np.sqrt(s2)),  # per-coordinate corner noise σ̂
+        sigma_px=float(np.sqrt(ssr / dof)),  # per-coordinate corner noise σ̂ (all views)
         per_view=per_view,
         param_names=names,
         params=k,
@@ -950,7 +1000,7 @@ def calibrate(
             k_alt = _k_from_x(prob, x[:nkf])
             k_alt[8] = 0.0
             start = (k_alt, x[nkf:].reshape(-1, 6))
-        result.model_check = _model_check(vs, ms, opts, start[0], start[1], result)
+        result.model_check = _model_check(vs, ms, opts, start[0], start[1], result, view_sigma)
     _warn(result, opts)
     return result
 
@@ -1041,7 +1091,10 @@ def _cross_validate(
             dx = np.zeros_like(xk)  # let the refit find its way
         dp = -np.einsum("vpq,vq->vp", pp_inv, b.gp + np.einsum("vkp,k->vp", b.kp, dx))
         tp = dataclasses.replace(
-            prob, views=[prob.views[i] for i in train], masks=[prob.masks[i] for i in train]
+            prob,
+            views=[prob.views[i] for i in train],
+            masks=[prob.masks[i] for i in train],
+            view_sigma=None if prob.view_sigma is None else prob.view_sigma[train],
         )
         try:
             xf, _, _ = _lm(tp, xk + dx, P[train] + dp[train], huber_px=1e6, max_iter=30)
@@ -1089,6 +1142,7 @@ def _model_check(
     k: np.ndarray,
     P: np.ndarray,
     res: IntrinsicsResult,
+    view_sigma: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Refit with k3 toggled, starting from (k, P), and compare the residual σ (an
     F-test-like comparison)."""
@@ -1096,7 +1150,7 @@ def _model_check(
     k_alt = k.copy()
     if opts.fix_k3 is False:
         k_alt[8] = 0.0
-    ka, Pa, prob, _ = _solve(vs, ms, opts.model, alt, k_alt, P, max_iter=30)
+    ka, Pa, prob, _ = _solve(vs, ms, opts.model, alt, k_alt, P, max_iter=30, view_sigma=view_sigma)
     r, _ = _evaluate(prob, ka, Pa)
     dof = 2 * r.shape[0] - (int(prob.free.sum()) + 6 * len(vs))
     rms_alt = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))

@@ -195,11 +195,12 @@ def intrinsics_report(result: Any, detection: Any, folder: Path, *, command: str
     rep.text("\n".join(f"- {x}" for x in result.warnings) if result.warnings else "None.")
     rep.heading("Views")
     rep.table(
-        ["view", "RMS px", "points", "method", "tilt deg"],
+        ["view", "RMS px", "noise σ px (weight 1/σ²)", "points", "method", "tilt deg"],
         [
             (
                 v["name"],
                 v["rms_px"],
+                v.get("sigma_px", float("nan")),
                 v["n_points"],
                 v["method"],
                 result.tilts_deg.get(v["name"], float("nan")),
@@ -310,12 +311,13 @@ def intrinsics_report(result: Any, detection: Any, folder: Path, *, command: str
 
     with atomic_write(folder / "per_view.csv", newline="") as fh:
         wr = csv.writer(fh)
-        wr.writerow(["view", "rms_px", "n_points", "method", "tilt_deg"])
+        wr.writerow(["view", "rms_px", "sigma_px", "n_points", "method", "tilt_deg"])
         for v in result.per_view:
             wr.writerow(
                 [
                     v["name"],
                     f"{v['rms_px']:.6f}",
+                    f"{v.get('sigma_px', float('nan')):.6f}",
                     v["n_points"],
                     v["method"],
                     f"{result.tilts_deg.get(v['name'], float('nan')):.3f}",

@@ -62,6 +62,39 @@ def test_checkerboard_corners_accurate(tmp_path, renderers, seed):
     assert 1.0 < obs.edge_width_px < 4.0
 
 
+def test_subpixel_window_chosen_by_lattice_noise(tmp_path, renderers):
+    """Choosing the cornerSubPix window per image (the one whose corners fit the lattice
+    best) beats the fixed quarter-spacing window and is close to the best window in
+    hindsight, over eight rendered views."""
+    quarter = DetectOptions(subpix_fractions=(0.25,), max_subpix_window=7)
+    sq = {"auto": [], "quarter": [], "best": []}
+    for seed in range(8):
+        rng = np.random.default_rng(40 + seed)
+        T = random_board_pose(CHECKER, CAM, rng, distance_m=(0.35, 0.7))
+        p = _write(
+            tmp_path,
+            f"w{seed}",
+            renderers["checker"].render(T, rng, noise_sigma=1.0, blur_sigma_px=0.7),
+        )
+        per_win = []
+        for name, opts in [("auto", DetectOptions()), ("quarter", quarter)] + [
+            (f"w{w}", DetectOptions(subpix_window=w)) for w in (3, 5, 7, 9)
+        ]:
+            obs = detect_image(p, CHECKER, options=opts)
+            assert isinstance(obs, ViewObservation)
+            e2 = float(
+                np.mean(np.sum((obs.image_points - _truth(CHECKER, T, obs.ids)) ** 2, axis=1))
+            )
+            if name in sq:
+                sq[name].append(e2)
+            else:
+                per_win.append(e2)
+        sq["best"].append(min([*per_win, sq["auto"][-1], sq["quarter"][-1]]))
+    rms = {k: np.sqrt(np.mean(v)) for k, v in sq.items()}
+    assert rms["auto"] < 0.9 * rms["quarter"], rms
+    assert rms["auto"] < 1.1 * rms["best"], rms
+
+
 def test_checkerboard_orientation_canonical_under_half_turn(tmp_path, renderers):
     """A board rolled by 180° still gives corner 0 next to the black outer square."""
     rng = np.random.default_rng(5)

@@ -26,6 +26,8 @@ CAM = CameraModel(
     height=720,
 )
 FAST = CalibrationOptions(cross_validation_folds=0, model_check=False)
+# OpenCV's estimator: every corner weighted alike (no per-view noise weights).
+UNWEIGHTED = dataclasses.replace(FAST, view_weights=False)
 NOISE = 0.2
 
 
@@ -60,7 +62,9 @@ def test_cross_validation_folds_are_full_refits(rng, model):
             CAM, model="fisheye", dist=np.array([-0.02, 0.01, -0.003, 0.0005])
         )
     obs, _ = synthetic_observations(cam, CHECKER, 15, rng, noise_px=NOISE)
-    opts = CalibrationOptions(model=model, model_check=False)
+    # Unweighted: an independent calibration of the training views would estimate the
+    # views' noise weights from those views alone, the fold uses the all-view weights.
+    opts = CalibrationOptions(model=model, model_check=False, view_weights=False)
     res = calibrate(obs, cam.size, options=opts)
     cv = res.cross_validation
     assert not res.rejected_corners and cv["folds"] == 5
@@ -109,7 +113,7 @@ def test_sigma_is_honest_over_seeded_sets():
 
 def test_matches_opencv_on_same_observations(rng):
     obs, _ = synthetic_observations(CAM, CHECKER, 15, rng, noise_px=NOISE)
-    res = calibrate(obs, CAM.size, options=FAST)
+    res = calibrate(obs, CAM.size, options=UNWEIGHTED)
     cv_cam, cv_rms, _ = calibrate_opencv(obs, CAM.size)
     assert res.rms_px == pytest.approx(cv_rms, abs=1e-6)
     assert np.allclose(res.camera.K, cv_cam.K, atol=1e-3)

@@ -43,7 +43,7 @@ def test_opencv_chessboard_classic_way_reproduces_published(shared_datasets):
     res = calibrate(
         det.views,
         det.image_size,
-        options=CalibrationOptions(cross_validation_folds=0, model_check=False),
+        options=CalibrationOptions(cross_validation_folds=0, model_check=False, view_weights=False),
     )
     assert res.rms_px == pytest.approx(rms, abs=1e-6)
     assert np.allclose(res.params[:4], [cam.fx, cam.fy, cam.cx, cam.cy], atol=1e-3)
@@ -127,5 +127,8 @@ def test_charuco_views_calibrate(shared_datasets):
     assert (
         abs(res.camera.fx - 452.51) / 452.51 < 0.03 and abs(res.camera.fy - 456.77) / 456.77 < 0.03
     )
-    assert abs(res.camera.cx - 317.70) < 10 and abs(res.camera.cy - 277.75) < 10
+    # The principal point of 4 near-frontal views is poorly determined (σ_cy ≈ 9 px):
+    # agreement within the reported 3σ (calibkit weights the views by their noise, OpenCV does not).
+    assert abs(res.camera.cx - 317.70) < 3 * res.std["cx"]
+    assert abs(res.camera.cy - 277.75) < 3 * res.std["cy"]
     assert any("only 4 views" in w for w in res.warnings)

@@ -61,6 +61,11 @@ Examples:
     help="Reject views whose RMS exceeds this many times the median view RMS.",
 )
 @click.option(
+    "--no-view-weights",
+    is_flag=True,
+    help="Weight every corner alike (as OpenCV does) instead of by its view's own noise.",
+)
+@click.option(
     "--max-edge-width",
     type=float,
     default=6.0,
@@ -94,6 +99,7 @@ def intrinsics(
     fix_principal_point,
     corner_threshold,
     view_threshold,
+    no_view_weights,
     max_edge_width,
     report_dir,
     camera_name,
@@ -103,8 +109,9 @@ def intrinsics(
 
     Detects the target in every image (in parallel), initialises in closed form,
     refines every intrinsic and board pose on the reprojection error with a robust
-    loss, rejects outlier corners and views (listed in the output), and writes the
-    camera with 1σ uncertainties, per-view errors, coverage and checks.
+    loss, rejects outlier corners and views (listed in the output), weights each view
+    by its own corner noise, and writes the camera with 1σ uncertainties, per-view
+    errors, coverage and checks.
     """
     import sys
 
@@ -149,6 +156,7 @@ def intrinsics(
         fix_principal_point=fix_principal_point,
         corner_threshold_sigma=corner_threshold,
         view_threshold_ratio=view_threshold,
+        view_weights=not no_view_weights,
     )
     size = det.image_size
     assert size is not None  # there are views
