@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from calibkit._blas import single_threaded_blas
+from calibkit._stats import median, percentile
 from calibkit.errors import InputError
 from calibkit.geometry import homography_dlt
 from calibkit.targets import TargetSpec
@@ -162,8 +163,21 @@ def edge_width_px(gray: np.ndarray, points: np.ndarray) -> float:
         lo, hi = _percentiles_u8(roi8, (5.0, 95.0))
         contrast = hi - lo
     else:
-        contrast = float(np.percentile(roi, 95) - np.percentile(roi, 5))
-    steep = float(np.percentile(g, 99.5))
+        contrast = percentile(roi, 95) - percentile(roi, 5)
+    # 99.5th percentile of the gradient from a 4096-bin histogram (error < max/4096,
+    # ~0.02 % of the figure; np.percentile took 1 ms per image).
+    gmax = float(g.max())
+    if gmax <= 0:
+        return float("inf")
+    nb = 4096
+    g32 = np.ascontiguousarray(g, dtype=np.float32)
+    cum = np.cumsum(cv2.calcHist([g32], [0], None, [nb], [0.0, gmax * (1 + 1e-6)]).ravel())
+    pos = 0.995 * (g.size - 1)
+    b = int(np.searchsorted(cum, pos, side="right"))
+    below = cum[b - 1] if b > 0 else 0.0
+    inside = cum[b] - below
+    frac = (pos - below + 0.5) / inside if inside > 0 else 0.5
+    steep = gmax * (1 + 1e-6) * (b + min(max(frac, 0.0), 1.0)) / nb
     if steep <= 0 or contrast <= 0:
         return float("inf")
     return contrast / steep
@@ -171,7 +185,9 @@ def edge_width_px(gray: np.ndarray, points: np.ndarray) -> float:
 
 def _percentiles_u8(a: np.ndarray, qs: Sequence[float]) -> list[float]:
     """``np.percentile(a, q)`` (linear interpolation) of a uint8 array, from its histogram."""
-    cum = np.cumsum(np.bincount(a.reshape(-1), minlength=256))
+    import cv2
+
+    cum = np.cumsum(cv2.calcHist([a], [0], None, [256], [0, 256]).ravel()).astype(np.int64)
     out = []
     for q in qs:
         pos = (a.size - 1) * q / 100.0
@@ -212,7 +228,7 @@ def lattice_rms_px(grid: np.ndarray, image_points: np.ndarray) -> float:
     if len(D) == 0:
         return float("nan")
     # Robust: |D|² / (20 σ²) is χ² with 2 dof, median 2 ln 2; a few bad corners do not dominate.
-    return float(np.sqrt(np.median(np.sum(D**2, axis=1)) / (20.0 * 2 * np.log(2))))
+    return float(np.sqrt(median(np.sum(D**2, axis=1)) / (20.0 * 2 * np.log(2))))
 
 
 def _sample(gray: np.ndarray, H: np.ndarray, gx: float, gy: float) -> float:
@@ -262,7 +278,7 @@ def _lattice_is_whole_board(
     inside = [v for v in inside if np.isfinite(v)]
     if len(inside) < 4:
         return False
-    lo, hi = np.percentile(inside, 10), np.percentile(inside, 90)
+    lo, hi = percentile(inside, 10), percentile(inside, 90)
     contrast = hi - lo
     if contrast <= 0:
         return False

@@ -37,6 +37,7 @@ from typing import Any, ClassVar, cast
 import numpy as np
 
 from calibkit._blas import single_threaded_blas
+from calibkit._stats import median
 from calibkit.camera import CameraModel
 from calibkit.detect import ViewObservation
 from calibkit.errors import ConvergenceError, DegenerateError, InputError
@@ -655,7 +656,13 @@ def _lm(
             rn = _residuals(ev, prob, pts, xn[:nkf], xn[nkf:].reshape(-1, 6))
             cn = cost(rn)
             if np.isfinite(cn) and cn <= c:
-                converged = (c - cn) * m < _LM_TOL_CHI2 * max(c, 1e-300)
+                # Done when the step gained nothing, or when it was small (Δχ² < 0.1, i.e.
+                # < 0.3σ) and the quadratic model predicted its gain to 1 %: the point left
+                # from the optimum is then ~3 |1 - ρ| x the step < 0.01σ, and another
+                # Jacobian would only confirm it.
+                gain = (c - cn) * m / max(c, 1e-300)
+                rho = (c - cn) / predicted
+                converged = gain < _LM_TOL_CHI2 or (gain < 0.1 and abs(1 - rho) < 0.01)
                 x, r, c = xn, rn, cn
                 lam = max(lam / _LM_DOWN, 1e-15)
                 improved = True
@@ -804,7 +811,7 @@ def calibrate(
     masks = [np.ones(v.n_points, dtype=bool) for v in usable]
     # The detector's own corner noise (lattice third differences), when it measured it.
     lattice = [v.lattice_rms_px for v in usable if v.lattice_rms_px is not None]
-    noise = float(np.median(lattice)) if lattice else float("nan")
+    noise = median(lattice) if lattice else float("nan")
     n_corners = sum(v.n_points for v in usable)
     best = None
     for (
@@ -838,7 +845,7 @@ def calibrate(
         r, pts = _evaluate(prob, k, P)
         va, pa = pts.view, pts.point
         e = np.linalg.norm(r, axis=1)
-        sigma = float(np.median(e) / np.sqrt(2 * np.log(2)))
+        sigma = median(e) / float(np.sqrt(2 * np.log(2)))
         thr = max(opts.corner_threshold_sigma * sigma, opts.corner_threshold_floor_px)
         changed = False
         for j in np.nonzero(e > thr)[0]:
@@ -859,7 +866,7 @@ def calibrate(
                 for i in range(len(active))
             ]
         )
-        med = float(np.median(view_rms))
+        med = median(view_rms)
         bad = [
             i
             for i in range(len(active))
@@ -898,7 +905,8 @@ def calibrate(
     ms = [masks[i] for i in active]
     # Final plain least-squares polish on the inliers (the covariance assumes it); when every
     # inlier residual is inside the Huber threshold the robust optimum already is that.
-    if changed or float(np.max(e[keep])) > opts.huber_px:
+    # (With view weights the weighted refit below is that plain least-squares fit.)
+    if not opts.view_weights and (changed or float(np.max(e[keep])) > opts.huber_px):
         k, P, prob, info = _solve(
             vs, ms, opts.model, dataclasses.replace(opts, huber_px=1e6), k, poses[active]
         )
@@ -906,10 +914,13 @@ def calibrate(
     if opts.view_weights:
         # Variance components: each view's corners are weighted by 1/σ² of that view's own
         # residuals (corner noise differs by 4x between near, sharp boards and far, tilted
-        # ones); two rounds of re-estimation converge.
-        for _ in range(2):
+        # ones); re-estimated until no view's σ moves by 5 % (one or two refits).
+        for _ in range(3):
             r_, pts_ = _evaluate(prob, k, P)
-            view_sigma = _view_noise(r_, pts_)
+            new_sigma = _view_noise(r_, pts_)
+            if view_sigma is not None and np.max(np.abs(new_sigma / view_sigma - 1)) < 0.05:
+                break
+            view_sigma = new_sigma
             k, P, prob, info = _solve(
                 vs,
                 ms,
@@ -1025,7 +1036,7 @@ def _projection_uncertainty(
 ) -> None:
     """1σ of the projection of a point at the median board distance, over a pixel grid,
     from the intrinsics covariance (camera frame held fixed)."""
-    d = float(np.median([T[2, 3] for T in res.T_cam_target.values()]))
+    d = median([T[2, 3] for T in res.T_cam_target.values()])
     w, h = cam.size
     us, vs_ = np.linspace(0, w - 1, 9), np.linspace(0, h - 1, 7)
     grid = np.stack(np.meshgrid(us, vs_), axis=-1).reshape(-1, 2)
@@ -1082,7 +1093,7 @@ def _cross_validate(
     fx, fy, held = [], [], []
     for f in range(folds):
         test = idx[f::folds]
-        train = np.setdiff1d(idx, test)
+        train = idx[idx % folds != f]  # (np.setdiff1d would import numpy.ma: 10 ms)
         if len(train) < 3:
             continue
         try:
