@@ -606,6 +606,20 @@ _LM_DOWN = 10.0
 _LM_TOL_CHI2 = 1e-4
 
 
+def _landed(c_old: float, c_new: float, predicted: float, m: int) -> bool:
+    """Whether a Gauss–Newton step from cost ``c_old`` to ``c_new`` (``m`` residuals),
+    whose quadratic model predicted a decrease ``predicted``, ended at the optimum.
+
+    True when the step gained nothing (Δχ² < _LM_TOL_CHI2), or when the model predicted
+    its gain well: the point left from the optimum is then ~3 |1 - ρ| · |step| (in σ,
+    |step| = √Δχ²), required below 0.01σ — another Jacobian would only confirm it."""
+    gain = (c_old - c_new) * m / max(c_new, 1e-300)
+    if gain < _LM_TOL_CHI2:
+        return gain > -_LM_TOL_CHI2
+    rho = (c_old - c_new) / predicted if predicted > 0 else 0.0
+    return gain < 10.0 and 3.0 * abs(1.0 - rho) * np.sqrt(gain) < 0.01
+
+
 def _lm(
     prob: _Problem,
     xk: np.ndarray,
@@ -613,8 +627,13 @@ def _lm(
     *,
     huber_px: float,
     max_iter: int,
+    prior: tuple[float, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """Levenberg–Marquardt with Huber IRLS weights on each corner's 2D residual."""
+    """Levenberg–Marquardt with Huber IRLS weights on each corner's 2D residual.
+
+    ``prior`` = (cost before, predicted decrease) when the start is the result of a
+    Gauss–Newton step the caller took: if the start's cost confirms the prediction
+    (``_landed``), it is returned without a Jacobian."""
 
     pts = _points(prob)
 
@@ -635,7 +654,7 @@ def _lm(
     lam = _LM_LAMBDA0
     it = 0
     m = r.size  # residual count: Δχ² of a step ≈ Δcost · m / cost
-    converged = False
+    converged = prior is not None and np.isfinite(c) and _landed(prior[0], c, prior[1], m)
     while it < max_iter and not converged:
         it += 1
         _, A, g = _normal_equations(ev, prob, pts, x[:nkf], x[nkf:].reshape(-1, 6), weights(r))
@@ -656,13 +675,7 @@ def _lm(
             rn = _residuals(ev, prob, pts, xn[:nkf], xn[nkf:].reshape(-1, 6))
             cn = cost(rn)
             if np.isfinite(cn) and cn <= c:
-                # Done when the step gained nothing, or when it was small (Δχ² < 0.1, i.e.
-                # < 0.3σ) and the quadratic model predicted its gain to 1 %: the point left
-                # from the optimum is then ~3 |1 - ρ| x the step < 0.01σ, and another
-                # Jacobian would only confirm it.
-                gain = (c - cn) * m / max(c, 1e-300)
-                rho = (c - cn) / predicted
-                converged = gain < _LM_TOL_CHI2 or (gain < 0.1 and abs(1 - rho) < 0.01)
+                converged = _landed(c, cn, predicted, m)
                 x, r, c = xn, rn, cn
                 lam = max(lam / _LM_DOWN, 1e-15)
                 improved = True
@@ -1101,6 +1114,11 @@ def _cross_validate(
         except np.linalg.LinAlgError:
             dx = np.zeros_like(xk)  # let the refit find its way
         dp = -np.einsum("vpq,vq->vp", pp_inv, b.gp + np.einsum("vkp,k->vp", b.kp, dx))
+        # The step's predicted decrease of the training cost (Schur-reduced model).
+        gpv = b.gp[train]
+        predicted = 0.5 * float(-s[train].sum(axis=0) @ dx) + 0.5 * float(
+            np.einsum("vp,vpq,vq->", gpv, pp_inv[train], gpv)
+        )
         tp = dataclasses.replace(
             prob,
             views=[prob.views[i] for i in train],
@@ -1108,7 +1126,14 @@ def _cross_validate(
             view_sigma=None if prob.view_sigma is None else prob.view_sigma[train],
         )
         try:
-            xf, _, _ = _lm(tp, xk + dx, P[train] + dp[train], huber_px=1e6, max_iter=30)
+            xf, _, _ = _lm(
+                tp,
+                xk + dx,
+                P[train] + dp[train],
+                huber_px=1e6,
+                max_iter=30,
+                prior=(0.5 * float(b.rr[train].sum()), predicted),
+            )
         except ConvergenceError:
             continue
         kf = _k_from_x(prob, xf)
