@@ -580,12 +580,21 @@ def detect_images(
         # saved (20 images 1280x720: 0.95 s in processes, 0.23 s in threads, 0.28 s serial).
         from concurrent.futures import ThreadPoolExecutor
 
+        import cv2
+
+        # One image per thread and no OpenCV worker pool under it: the pool's start-up
+        # on the first parallel call cost 30-40 ms, and its threads only compete with ours.
+        cv_threads = cv2.getNumThreads()
+        cv2.setNumThreads(1)
         results = []
-        with ThreadPoolExecutor(max_workers=min(n_jobs, len(paths))) as ex:
-            for r in ex.map(lambda p: detect_image(p, spec, options=opts), paths):
-                results.append(r)
-                if progress:
-                    progress(1)
+        try:
+            with ThreadPoolExecutor(max_workers=min(n_jobs, len(paths))) as ex:
+                for r in ex.map(lambda p: detect_image(p, spec, options=opts), paths):
+                    results.append(r)
+                    if progress:
+                        progress(1)
+        finally:
+            cv2.setNumThreads(cv_threads)
     out = DetectionResult(target=spec)
     size: tuple[int, int] | None = None
     for r in results:
