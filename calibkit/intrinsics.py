@@ -43,6 +43,7 @@ from calibkit.detect import ViewObservation
 from calibkit.errors import ConvergenceError, DegenerateError, InputError
 from calibkit.geometry import (
     homography_dlt,
+    matrix_from_rotvec,
     nearest_rotation,
     rotvec_from_matrix,
     transform_from_rotvec,
@@ -327,7 +328,21 @@ class _Evaluator:
         return uv, Jk, Jp
 
     def residual_uv(self, k: np.ndarray, poses_pp: np.ndarray) -> np.ndarray:
-        """Projections (n, 2)."""
+        """Projections (n, 2).
+
+        Without derivatives the vectorised ``CameraModel.project`` computes the same
+        numbers (to 1e-13 px) 3-4x faster than the casadi graph; casadi is used when the
+        intrinsics are not a valid camera or a point falls behind it (NaN there)."""
+        if np.ndim(k) == 1:
+            try:
+                cam = _camera_from_k(self.proj.model, k, (1, 1))
+            except InputError:
+                cam = None
+            if cam is not None:
+                R = matrix_from_rotvec(poses_pp[:, :3])
+                uv = cam.project(np.einsum("nij,nj->ni", R, self.X) + poses_pp[:, 3:])
+                if np.all(np.isfinite(uv)):
+                    return uv
         return self._run(k, poses_pp, False)[0]
 
     def full(
