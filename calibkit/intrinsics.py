@@ -4,9 +4,11 @@ derivatives, outlier rejection, uncertainty, coverage and cross-validation.
 1. Homographies per view (normalised DLT), Zhang's closed form for K from the
    absolute-conic constraints (zero skew imposed), extrinsics from each H.
 2. Levenberg–Marquardt on the reprojection error of every corner over the
-   intrinsics and all board poses. Residuals and their Jacobians come from a
-   casadi expression graph (exact derivatives); a Huber loss (IRLS) limits the pull
-   of bad corners.
+   intrinsics and all board poses. Jacobians come from a casadi expression graph
+   (exact derivatives; residual-only evaluations from the same formulas in
+   ``CameraModel.project``); a Huber loss (IRLS) limits the pull of bad corners. It
+   stops once a step is known to have landed within 0.01σ of the optimum
+   (``_landed``).
 3. Iterative rejection: corners whose residual exceeds ``corner_threshold_sigma``
    times the robust noise estimate (Rayleigh median; never below
    ``corner_threshold_floor_px``), and whole views whose RMS
