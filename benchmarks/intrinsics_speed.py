@@ -2,16 +2,18 @@
 
 Baseline: a Python script doing what a hand-written calibration does — for each image
 findChessboardCorners + cornerSubPix, then calibrateCamera, and write K and dist
-(serial, no checks). calibkit additionally rejects outliers, computes covariances,
+(serial, no checks). calibkit additionally chooses each image's sub-pixel window,
+measures blur, rejects outliers, weights views by their noise, computes covariances,
 5-fold cross-validation, coverage, a model check, and writes the full camera file;
-detection runs in parallel threads.
+detection runs in parallel threads. The machine's load moves both figures by ±10 %:
+use --repeat 11 for a ratio to ±0.05.
 
 Two sets of 20 images of 1280x720 rendered by `calibkit synth intrinsics`: "clean"
 (flat background, fast detection) and "clutter" (cluttered scene, detection costs as in
 real images). The commands run --repeat times each, interleaved, after a discarded warm-up
 run; the median wall time is reported. Target: calibkit <= 1.5x the plain script.
 
-Run: .venv/bin/python benchmarks/intrinsics_speed.py [--repeat 3]
+Run: .venv/bin/python benchmarks/intrinsics_speed.py [--repeat 11]
 """
 
 from __future__ import annotations

@@ -195,7 +195,7 @@ def intrinsics_report(result: Any, detection: Any, folder: Path, *, command: str
     rep.text("\n".join(f"- {x}" for x in result.warnings) if result.warnings else "None.")
     rep.heading("Views")
     rep.table(
-        ["view", "RMS px", "noise σ px (weight 1/σ²)", "points", "method", "tilt deg"],
+        ["view", "RMS px", "noise σ px/coord (weight 1/σ²)", "points", "method", "tilt deg"],
         [
             (
                 v["name"],
