@@ -14,7 +14,9 @@ every pipeline is at the noise floor, so the ratio alone is noisy), and the RMS 
 each pipeline's corners from the rendered truth. Targets: clean <= 1.0x the better OpenCV
 pipeline, hard <= 0.5x.
 
-Run: .venv/bin/python benchmarks/intrinsics_accuracy.py [--seeds 12]  (6 seeds are too few: OpenCV failures are heavy-tailed)
+Run: .venv/bin/python benchmarks/intrinsics_accuracy.py [--seeds N]  (default 24 clean sets,
+12 hard: at the noise floor 12 clean sets moved the ratio between 0.85 and 1.1, and OpenCV's
+failures on hard sets are heavy-tailed; ~10 min)
 """
 
 from __future__ import annotations
@@ -85,6 +87,9 @@ def opencv_pipeline(files: list[Path], sb: bool) -> tuple[np.ndarray | None, dic
     return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]]), found
 
 
+SIGMAS: list[np.ndarray] = []  # calibkit's reported 1σ of fx, fy, cx, cy, per set
+
+
 def calibkit_pipeline(files: list[Path]) -> tuple[np.ndarray | None, dict[str, np.ndarray]]:
     det = detect_images(files, SPEC)
     found = {v.name: v.image_points for v in det.views if len(v.image_points)}
@@ -94,6 +99,7 @@ def calibkit_pipeline(files: list[Path]) -> tuple[np.ndarray | None, dict[str, n
         res = calibrate(det.views, det.image_size)
     except CalibkitError:
         return None, found
+    SIGMAS.append(np.array([res.std[k] for k in ("fx", "fy", "cx", "cy")]))
     # the corners calibkit used: without the views and corners its outlier rejection removed
     for v in res.rejected_views:
         found.pop(v["name"], None)
@@ -108,7 +114,7 @@ def calibkit_pipeline(files: list[Path]) -> tuple[np.ndarray | None, dict[str, n
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=12)
+    ap.add_argument("--seeds", type=int, default=0, help="sets per preset (0: 24 clean, 12 hard)")
     ap.add_argument("--presets", default="clean,hard")
     args = ap.parse_args()
     print(__doc__.split("\n\n")[0])
@@ -117,7 +123,8 @@ def main() -> None:
         crms: dict[str, list[float]] = {k: [] for k in errs}
         signed: dict[str, list[np.ndarray]] = {k: [] for k in errs}
         t0 = time.perf_counter()
-        for seed in range(args.seeds):
+        n_sets = args.seeds or (24 if preset == "clean" else 12)
+        for seed in range(n_sets):
             with tempfile.TemporaryDirectory() as d:
                 truth = make_intrinsics_dataset(
                     d, SPEC, np.random.default_rng(100 + seed), preset=preset
@@ -145,7 +152,7 @@ def main() -> None:
         best = min(mean["opencv_classic"], mean["opencv_sb"])
         failed = {k: int(np.sum(np.isnan(v))) for k, v in errs.items()}
         print(
-            f"{preset}: mean |error| of fx, fy, cx, cy over {args.seeds} sets ({time.perf_counter() - t0:.0f} s)"
+            f"{preset}: mean |error| of fx, fy, cx, cy over {n_sets} sets ({time.perf_counter() - t0:.0f} s)"
         )
         for k, v in mean.items():
             print(
@@ -159,6 +166,16 @@ def main() -> None:
                 f"  {k:15s} signed error (bias) fx fy cx cy: "
                 + "  ".join(f"{mm:+.3f}±{ss:.3f}" for mm, ss in zip(m, se, strict=True))
             )
+        # Is calibkit's reported σ honest? error / σ should have spread 1, 95 % within ±2.
+        ok = [i for i, e in enumerate(signed["calibkit"]) if np.all(np.isfinite(e))]
+        z = (
+            np.array([signed["calibkit"][i] for i in ok])
+            / np.array(SIGMAS[-len(signed["calibkit"]) :])[ok]
+        )
+        print(
+            f"  calibkit error / its reported 1σ: spread {z.std():.2f} (honest: 1), "
+            f"{100 * np.mean(np.abs(z) < 3):.0f} % within 3σ, max {np.abs(z).max():.2f}"
+        )
         # paired differences: is calibkit's error different from the best OpenCV pipeline's?
         bk = "opencv_classic" if mean["opencv_classic"] <= mean["opencv_sb"] else "opencv_sb"
         dlt = np.array(errs["calibkit"]) - np.array(errs[bk])
