@@ -15,8 +15,9 @@ each pipeline's corners from the rendered truth. Targets: clean <= 1.0x the bett
 pipeline, hard <= 0.5x.
 
 Run: .venv/bin/python benchmarks/intrinsics_accuracy.py [--seeds N]  (default 24 clean sets,
-12 hard: at the noise floor 12 clean sets moved the ratio between 0.85 and 1.1, and OpenCV's
-failures on hard sets are heavy-tailed; ~10 min)
+12 hard: at the noise floor 12 clean sets leave the ratio uncertain by about ±0.15 (paired
+SE 0.02-0.03 px on errors of 0.2 px), and OpenCV's failures on hard sets are heavy-tailed;
+~10 min)
 """
 
 from __future__ import annotations
