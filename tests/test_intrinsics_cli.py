@@ -119,7 +119,14 @@ def test_corrupt_images_listed_and_too_few_views(tmp_path, dataset):
     code, _, err = run_cli(
         "intrinsics", "--target", str(TARGET), "--images", str(imgs), "-o", str(tmp_path / "c.yaml")
     )
-    assert_one_line_error(code, err, "2 usable view(s)", "need at least 3", "1 failed detection")
+    assert_one_line_error(
+        code,
+        err,
+        "2 usable view(s)",
+        "need at least 3",
+        "1 failed detection",
+        "corrupt: cannot read image",
+    )
     assert not (tmp_path / "c.yaml").exists()
 
 

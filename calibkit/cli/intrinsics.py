@@ -170,8 +170,20 @@ def intrinsics(
         )
     except DegenerateError as exc:
         n_fail = len(det.failures)
+        why = ""
+        if det.failures:
+            # The commonest reason, with an example: enough to know what to fix.
+            reasons: dict[str, list[str]] = {}
+            for f in det.failures:
+                reasons.setdefault(f.reason, []).append(f.name)
+            reason, names = max(reasons.items(), key=lambda kv: len(kv[1]))
+            why = (
+                f" — {names[0]}: {reason}"
+                if len(names) == 1
+                else f" — {len(names)} of them, first {names[0]}: {reason}"
+            )
         raise DegenerateError(
-            f"{exc} ({len(det.views)} of {len(files)} images usable, {n_fail} failed detection)"
+            f"{exc} ({len(det.views)} of {len(files)} images usable, {n_fail} failed detection){why}"
         ) from None
     extra = {
         **res.to_dict(),
