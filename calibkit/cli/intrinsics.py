@@ -173,10 +173,10 @@ def intrinsics(
         why = ""
         if det.failures:
             # The commonest reason, with an example: enough to know what to fix.
-            reasons: dict[str, list[str]] = {}
+            by_reason: dict[str, list[str]] = {}
             for f in det.failures:
-                reasons.setdefault(f.reason, []).append(f.name)
-            reason, names = max(reasons.items(), key=lambda kv: len(kv[1]))
+                by_reason.setdefault(f.reason, []).append(f.name)
+            reason, names = max(by_reason.items(), key=lambda kv: len(kv[1]))
             why = (
                 f" — {names[0]}: {reason}"
                 if len(names) == 1
