@@ -324,7 +324,7 @@ def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tu
         .reshape(-1, 2)
         .astype(float)
     )
-    candidates = []
+    candidates: list[tuple[float, str, np.ndarray]] = []  # (lattice noise px, method, corners)
     if opts.detector not in ("auto", "classic", "sb"):
         raise InputError(f"unknown detector {opts.detector!r}; use auto, classic or sb")
     ok = False
@@ -359,15 +359,14 @@ def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tu
         for win in wins:
             cw = cv2.cornerSubPix(
                 gray, c.reshape(-1, 1, 2).astype(np.float32), (win, win), (-1, -1), crit
-            ).reshape(-1, 2)
-            cw = cw.astype(float)
-            refined.append((lattice_rms_px(grid, cw), win, cw))
-        refined.sort(key=lambda t: t[0])
-        candidates.append(("checkerboard_classic", refined[0][2]))
+            )
+            cw = cw.reshape(-1, 2).astype(float)
+            refined.append((lattice_rms_px(grid, cw), cw))
+        rms_c, best = min(refined, key=lambda t: t[0])
+        candidates.append((rms_c, "checkerboard_classic", best))
     # The sector-based detector is slower; run it when the classic one failed or fits the lattice poorly.
     if opts.detector == "sb" or (
-        opts.detector == "auto"
-        and (not candidates or lattice_rms_px(grid, candidates[0][1]) > opts.good_lattice_rms_px)
+        opts.detector == "auto" and (not candidates or candidates[0][0] > opts.good_lattice_rms_px)
     ):
         cv2.setRNGSeed(1)  # the sector detector samples at random: same image, same corners
         ok, c = cv2.findChessboardCornersSB(
@@ -376,14 +375,11 @@ def _checkerboard(gray: np.ndarray, spec: TargetSpec, opts: DetectOptions) -> tu
             flags=cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY | cv2.CALIB_CB_NORMALIZE_IMAGE,
         )
         if ok:
-            candidates.append(("checkerboard_sb", c.reshape(-1, 2).astype(float)))
+            # The detectors may order the corners differently; each is scored against the grid as given.
+            sb = c.reshape(-1, 2).astype(float)
+            candidates.append((lattice_rms_px(grid, sb), "checkerboard_sb", sb))
     if candidates:
-        scored = []
-        for method, pts in candidates:
-            # Both detectors may order the corners differently; compare each against the grid as given.
-            scored.append((lattice_rms_px(grid, pts), method, pts))
-        scored.sort(key=lambda s: s[0])
-        rms, method, pts = scored[0]
+        rms, method, pts = min(candidates, key=lambda s: s[0])
         notes: list[str] = []
         H = homography_dlt(grid, pts)
         outer = _sample(gray, H, -0.5, -0.5)
