@@ -16,7 +16,7 @@ derivatives, outlier rejection, uncertainty, coverage and cross-validation.
 4. Variance components (``view_weights``): corner noise differs several-fold between
    views (near, sharp boards against far, tilted ones), so the inliers are refitted
    with each view weighted by 1/σ_v² of its own residuals (shrunk towards the pooled σ),
-   twice. On rendered sets this halved the intrinsics error of hard sets and lowered
+   re-estimated until no σ_v moves by 5 % (one or two refits). On rendered sets this halved the intrinsics error of hard sets and lowered
    it on clean ones (benchmarks/intrinsics_accuracy.py).
 5. Covariance ``s² (JᵀWJ)⁻¹`` at the optimum (s² = weighted SSR / dof); 1σ of every
    parameter; projection uncertainty over the image; k-fold cross-validation of
@@ -310,14 +310,13 @@ class _Evaluator:
 
     def _run(self, k: np.ndarray, poses_pp: np.ndarray, jacobians: bool) -> tuple[np.ndarray, ...]:
         slot, C, n, nk = self.proj.slot(), self.proj.CHUNK, self.n, self.proj.nk
-        kk = np.broadcast_to(k, (n, nk))  # one intrinsics vector, or one per point
+        slot.k[:] = k  # the same intrinsics for every point
         uv = np.empty((n, 2))
         Jk = np.empty((n, nk, 2)) if jacobians else uv
         Jp = np.empty((n, 6, 2)) if jacobians else uv
         for s in range(0, n, C):
             e = min(s + C, n)
             m = e - s
-            slot.k[:m] = kk[s:e]
             slot.p[:m] = poses_pp[s:e]
             slot.X[:m] = self.X[s:e]
             if jacobians:
@@ -335,17 +334,13 @@ class _Evaluator:
         Without derivatives the vectorised ``CameraModel.project`` computes the same
         numbers (to 1e-13 px) 3-4x faster than the casadi graph; casadi is used when the
         intrinsics are not a valid camera or a point falls behind it (NaN there)."""
-        if np.ndim(k) == 1:
-            try:
-                cam = _camera_from_k(self.proj.model, k, (1, 1))
-            except InputError:
-                cam = None
-            if cam is not None:
-                R = matrix_from_rotvec(poses_pp[:, :3])
-                uv = cam.project(np.einsum("nij,nj->ni", R, self.X) + poses_pp[:, 3:])
-                if np.all(np.isfinite(uv)):
-                    return uv
-        return self._run(k, poses_pp, False)[0]
+        try:
+            cam = _camera_from_k(self.proj.model, k, (1, 1))
+        except InputError:
+            return self._run(k, poses_pp, False)[0]
+        R = matrix_from_rotvec(poses_pp[:, :3])
+        uv = cam.project(np.einsum("nij,nj->ni", R, self.X) + poses_pp[:, 3:])
+        return uv if np.all(np.isfinite(uv)) else self._run(k, poses_pp, False)[0]
 
     def full(
         self, k: np.ndarray, poses_pp: np.ndarray
@@ -615,9 +610,9 @@ def _evaluate_blocks(
 
 
 # Marquardt damping starts small (the problem is nearly linear once started: with 1e-3 and
-# slow decrease, the correlated distortion terms crept for 10 iterations instead of 3), and
-# iterations stop once a step lowers χ² (cost in units of the residual variance) by less
-# than _LM_TOL_CHI2: the parameters then move by ~0.01σ and the next step by far less.
+# slow decrease, the correlated distortion terms crept for 10 iterations instead of 3);
+# iterations stop when a step has landed at the optimum (``_landed``; χ² is the cost in
+# units of the residual variance).
 _LM_LAMBDA0 = 1e-7
 _LM_DOWN = 10.0
 _LM_TOL_CHI2 = 1e-4
@@ -1107,10 +1102,10 @@ def _cross_validate(
     The refits start from one Gauss–Newton step off the optimum of all views, taken with
     the training views' normal equations (poses eliminated by their Schur complements):
     there the training views' gradient is minus the held-out views', and the step lands
-    on the training optimum to ~1e-3 px in fx on ordinary sets, so the refit usually
-    stops after one Jacobian (the refit is kept for strongly non-linear models: a rational
-    lens on a wide-angle set moved a further 0.07 px). ``heldout_rms_px`` is the RMS
-    distance of the held-out corners.
+    on the training optimum to ~1e-3 px in fx on ordinary sets, so the training cost
+    usually confirms it (``_landed``) and no Jacobian is needed; otherwise LM refits (a
+    rational lens on a wide-angle set moved a further 0.07 px). ``heldout_rms_px`` is the
+    RMS distance of the held-out corners.
     """
     n = len(prob.views)
     folds = min(folds, n)
@@ -1120,6 +1115,12 @@ def _cross_validate(
     S = b.kk - np.einsum("vkq,vlq->vkl", W, b.kp)  # per-view Schur complements
     s = b.gk - np.einsum("vkq,vq->vk", W, b.gp)
     xk = k[prob.free]
+
+    def pose_step(views: np.ndarray, dx: np.ndarray) -> np.ndarray:
+        """The poses' first-order response to an intrinsics step ``dx``, for ``views``."""
+        g = b.gp[views] + np.einsum("vkp,k->vp", b.kp[views], dx)
+        return -np.einsum("vpq,vq->vp", pp_inv[views], g)
+
     fx, fy, held = [], [], []
     for f in range(folds):
         test = idx[f::folds]
@@ -1130,7 +1131,6 @@ def _cross_validate(
             dx = -np.linalg.solve(S[train].sum(axis=0), s[train].sum(axis=0))
         except np.linalg.LinAlgError:
             dx = np.zeros_like(xk)  # let the refit find its way
-        dp = -np.einsum("vpq,vq->vp", pp_inv, b.gp + np.einsum("vkp,k->vp", b.kp, dx))
         # The step's predicted decrease of the training cost (Schur-reduced model).
         gpv = b.gp[train]
         predicted = 0.5 * float(-s[train].sum(axis=0) @ dx) + 0.5 * float(
@@ -1146,7 +1146,7 @@ def _cross_validate(
             xf, _, _ = _lm(
                 tp,
                 xk + dx,
-                P[train] + dp[train],
+                P[train] + pose_step(train, dx),
                 huber_px=1e6,
                 max_iter=30,
                 prior=(0.5 * float(b.rr[train].sum()), predicted),
@@ -1156,13 +1156,9 @@ def _cross_validate(
         kf = _k_from_x(prob, xf)
         fx.append(kf[0])
         fy.append(kf[1])
-        # Held-out poses: the linearised pose for the step dx, refined with the fold's
-        # intrinsics fixed, and the corners' exact residuals.
-        dp_test = -np.einsum(
-            "vpq,vq->vp",
-            pp_inv[test],
-            b.gp[test] + np.einsum("vkp,k->vp", b.kp[test], kf[prob.free] - xk),
-        )
+        # Held-out poses: the linearised response to the fold's intrinsics, refined with
+        # them fixed, and the corners' exact residuals.
+        dp_test = pose_step(test, kf[prob.free] - xk)
         hp = _Problem(
             model=prob.model,
             k_full=kf,
