@@ -114,13 +114,8 @@ def read_handeye_file(
     entry = doc.get(key)
     if not isinstance(entry, dict) or "matrix" not in entry:
         raise InputError(f"{path}: missing {key} (with its matrix)")
-    try:
-        M = np.array(entry["matrix"], dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{path}: {key} matrix is not numeric") from None
-    if M.shape != (4, 4):
-        raise InputError(f"{path}: {key} matrix must be 4x4, got {M.shape}")
-    return found, check_transform(M, source=f"{path}: {key}"), entry
+    # check_transform: numeric, 4x4, finite and rigid, each with its own message.
+    return found, check_transform(entry["matrix"], source=f"{path}: {key}"), entry
 
 
 @dataclass(frozen=True)

@@ -364,6 +364,42 @@ def test_cli_tool_offset_frame(tmp_path):
     assert_one_line_error(code, err, "x,y,z in mm")
 
 
+def test_cli_bad_tool_offset_files(tmp_path):
+    """T_ee_tool files (read_transform_file, also T_imu_cam / T_ee_imu): a non-numeric
+    matrix, a non-numeric translation, a non-unit quaternion are one-line errors."""
+    from conftest import assert_one_line_error, run_cli
+
+    d = tmp_path / "s"
+    assert run_cli("synth", "scene", "--out", str(d), "--frames", "1", "--eye-in-hand")[0] == 0
+    he = tmp_path / "he.yaml"
+    he.write_text(
+        "kind: handeye\nsetup: eye-in-hand\n"
+        "T_ee_cam: {matrix: [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}\n"
+    )
+    cases = {
+        "words.yaml": (
+            "T_ee_tool: {matrix: [[a, b], [c, d]]}\n",
+            "T_ee_tool: transform is not numeric",
+        ),
+        "t.yaml": (
+            "T_ee_tool: {translation_m: [0, 0, x], quaternion_xyzw: [0, 0, 0, 1]}\n",
+            "translation_m must be 3 numbers",
+        ),
+        "q.yaml": (
+            "T_ee_tool: {translation_m: [0, 0, 0.1], quaternion_xyzw: [0, 0, 0, 2]}\n",
+            "quaternion is not unit",
+        ),
+    }
+    for name, (text, needle) in cases.items():
+        (tmp_path / name).write_text(text)
+        code, _, err = run_cli("localize", "--camera", str(d / "camera.yaml"), "--depth", str(d / "depth"),
+                               "--boxes", str(d / "labels"), "--handeye", str(he),
+                               "--robot-poses", str(d / "robot_poses.csv"), "--tool-offset", str(tmp_path / name),
+                               "-o", str(tmp_path / "p.csv"))  # fmt: skip
+        assert_one_line_error(code, err, needle)
+    assert not (tmp_path / "p.csv").exists()
+
+
 def test_cli_bad_handeye_files(tmp_path):
     """Hand-eye files with a missing setup or transform are one-line errors in every command
     that reads them (one reader: calibkit.handeye.read_handeye_file)."""
@@ -388,6 +424,14 @@ def test_cli_bad_handeye_files(tmp_path):
         "bent.yaml": (
             "kind: handeye\nsetup: eye-in-hand\nT_ee_cam: {matrix: [[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}\n",
             "T_ee_cam",
+        ),
+        "words.yaml": (
+            "kind: handeye\nsetup: eye-in-hand\nT_ee_cam: {matrix: one}\n",
+            "T_ee_cam: transform is not numeric",
+        ),
+        "small.yaml": (
+            "kind: handeye\nsetup: eye-in-hand\nT_ee_cam: {matrix: [[1,0],[0,1]]}\n",
+            "shape (..., 4, 4), got shape (2, 2)",
         ),
     }
     for name, (text, needle) in cases.items():
