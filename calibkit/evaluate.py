@@ -215,7 +215,15 @@ def _dataset_camera(root: Path, camera: Any) -> tuple[Any, float]:
         own, doc = load_camera_document(cam_file)
         cam = camera if camera is not None else own
         if "depth_scale_m_per_unit" in doc:
-            scale = float(doc["depth_scale_m_per_unit"])
+            v = doc["depth_scale_m_per_unit"]
+            try:
+                scale = float(v)
+            except (TypeError, ValueError):
+                scale = float("nan")
+            if not (np.isfinite(scale) and scale > 0):
+                raise InputError(
+                    f"{cam_file}: depth_scale_m_per_unit must be a positive number (m per depth unit), got {v!r}"
+                )
     elif camera is None:
         raise InputError(f"{cam_file}: file not found (give --camera)")
     return cam, scale

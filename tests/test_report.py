@@ -312,6 +312,21 @@ def test_evaluate_bad_input(scene: Path, tmp_path: Path) -> None:
     assert_one_line_error(code, err, "no truth.csv", "synth scene")
     code, _, err = run_cli("evaluate", str(scene), "--method", "magic", "-o", str(tmp_path / "r"))
     assert_one_line_error(code, err, "magic", "weighted_centroid")
+    # A dataset whose camera.yaml states a depth scale that is not a positive number.
+    bad = tmp_path / "bad_scale"
+    shutil.copytree(scene, bad)
+    cam = (bad / "camera.yaml").read_text()
+    assert "depth_scale_m_per_unit" in cam
+    (bad / "camera.yaml").write_text(
+        "\n".join(
+            "depth_scale_m_per_unit: mm" if ln.startswith("depth_scale_m_per_unit") else ln
+            for ln in cam.splitlines()
+        )
+        + "\n"
+    )
+    code, _, err = run_cli("evaluate", str(bad), "-o", str(tmp_path / "r2"))
+    assert_one_line_error(code, err, "depth_scale_m_per_unit must be a positive number", "'mm'")
+    assert not (tmp_path / "r2").exists()
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="Debian chromium not installed")
