@@ -8,6 +8,10 @@ settings of `calibkit fuse`. MAE / STD / RMSE of the 3D base-frame error against
 truth, mean over seeds. Baseline: the raw per-frame points (robot pose only).
 Target: every stage better than the one before under moderate and severe vibration.
 
+Then the independently built family of benchmarks/fusion_independent.py (streams with
+the effects of issue 18 A, drawn at random; oracle; track count), --independent-seeds per
+level.
+
 With --rendered S, also S-second streams of rendered RGB-D frames run through
 `calibkit localize` (sphere estimator) first — the whole pipeline.
 
@@ -28,7 +32,7 @@ from calibkit.evaluate import stage_errors
 from calibkit.fusion import STAGES
 from calibkit.synthetic import vibration_stage_errors
 
-ORDER = [st.label for st in STAGES if st.id != "imu"]
+ORDER = [st.label for st in STAGES if st.id not in ("imu", "smooth")]
 
 
 def points_run(level: str, seed: int, duration: float, attitude: bool) -> pd.DataFrame:
@@ -116,6 +120,10 @@ def main() -> None:
     ap.add_argument(
         "--rendered", type=float, default=0.0, help="seconds of rendered stream per level (0: skip)"
     )
+    ap.add_argument(
+        "--independent-seeds", type=int, default=4,
+        help="seeds per level of the independently built stream family (0: skip)",
+    )  # fmt: skip
     args = ap.parse_args()
     print(
         f"Fusion accuracy, {args.seeds} seeds x {args.duration:g} s per level (3D base-frame error vs truth)"
@@ -137,6 +145,17 @@ def main() -> None:
     print(
         f"Target (moderate and severe, each stage better): {'PASS' if all(verdict.values()) else 'MISS'}"
     )
+    if args.independent_seeds > 0:
+        import fusion_independent
+
+        print(
+            "Independently built streams (benchmarks/fusion_independent.py: moving arm, 3 tones + bursts,"
+        )
+        print("pivot, jitter, blur noise, 1.5 % outliers, 3 % misses, yaw drift; 5 targets):")
+        ok = fusion_independent.report(args.independent_seeds, args.duration)
+        print(
+            f"Target (each stage better, final <= 1.2x oracle, 5 tracks): {'PASS' if ok else 'MISS'}"
+        )
 
 
 if __name__ == "__main__":

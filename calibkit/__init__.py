@@ -46,6 +46,7 @@ _SUBMODULES = (
     "results",
     "synthetic",
     "targets",
+    "tracking",
     "urdf",
     "workflows",
 )

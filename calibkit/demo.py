@@ -287,7 +287,7 @@ def summary_lines(ctx: DemoContext) -> list[str]:
     if ctx.fusion is not None:
         f = ctx.fusion
         out.append(
-            f"  vibration    severe, 3D RMSE: raw {f['raw']:.1f} mm -> IMU + window + Kalman "
+            f"  vibration    severe, 3D RMSE: raw {f['raw']:.1f} mm -> IMU + Kalman "
             f"{f['kalman']:.1f} mm"
         )
     return out

@@ -35,6 +35,7 @@ the IMU stream (``outside_imu``), are flagged and not compensated — never extr
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -42,6 +43,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from calibkit.errors import InputError
+from calibkit.tracking import NOISE_TERMS
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -368,20 +370,28 @@ def _robust_means(
     """Each window's mean again, with Tukey biweights on the distance to the window's
     coordinate-wise median (scale: the median distance / 1.538, the median of a 3D
     Gaussian's norm in σ units, floored at 2 mm): a gross outlier gets weight 0 and
-    cannot pull the window."""
+    cannot pull the window. All windows at once, padded to the longest."""
+    n = len(p)
+    if n == 0:
+        return out
+    idx = np.arange(n)
+    L = int((idx - lo).max()) + 1
+    j = lo[:, None] + np.arange(L)[None, :]  # (n, L) candidate rows of each window
+    inside = (j <= idx[:, None]) & good[np.minimum(j, n - 1)]
+    jj = np.minimum(j, n - 1)
+    q = np.where(inside[:, :, None], p[jj], np.nan)
+    enough = inside.sum(axis=1) >= 3
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        med = np.nanmedian(q, axis=1)
+        d = np.linalg.norm(q - med[:, None, :], axis=2)
+        s = np.maximum(np.nanmedian(d, axis=1) / 1.538, ROBUST_SCALE_FLOOR_M)
+    u = d / (TUKEY_C * s[:, None])
+    tw = np.where(inside & (u < 1), w[jj] * (1 - u * u) ** 2, 0.0)
+    sw = tw.sum(axis=1)
+    take = enough & (sw > 0)
     res = out.copy()
-    for i in range(len(p)):
-        sel = np.arange(lo[i], i + 1)
-        sel = sel[good[sel]]
-        if len(sel) < 3:
-            continue
-        q = p[sel]
-        d = np.linalg.norm(q - np.median(q, axis=0), axis=1)
-        s = max(float(np.median(d)) / 1.538, ROBUST_SCALE_FLOOR_M)
-        u = d / (TUKEY_C * s)
-        tw = w[sel] * np.where(u < 1, (1 - u * u) ** 2, 0.0)
-        if tw.sum() > 0:
-            res[i] = (tw[:, None] * q).sum(axis=0) / tw.sum()
+    res[take] = np.einsum("nl,nlk->nk", tw[take], np.nan_to_num(q[take])) / sw[take, None]
     return res
 
 
@@ -390,6 +400,10 @@ class KalmanOutput:
     state: np.ndarray  # (n, 6) x y z vx vy vz (NaN before initialisation)
     sigma_pos: np.ndarray  # (n,) 1σ of the position per axis, m
     status: np.ndarray  # "update" | "predict" | "gated" | "init" | "reset" | "lost"
+    nll: float = 0.0  # innovation negative log-likelihood (gated: at the gate), for tuning q
+    P: np.ndarray | None = None  # (n, 2, 2) filtered covariance per axis [pos, vel]
+    P_pred: np.ndarray | None = None  # (n, 2, 2) predicted covariance before row i's update
+    dt: np.ndarray | None = None  # (n,) s since the previous row (0 at a (re)start)
 
 
 def cv_kalman(
@@ -397,46 +411,57 @@ def cv_kalman(
     z: np.ndarray,
     *,
     q: float = 0.0005,
-    r: float = 0.01,
+    r: float | np.ndarray = 0.01,
     gate: float = 16.27,
     reset_after: int = 15,
     v0: float = 0.5,
+    max_coast_s: float = 1.0,
 ) -> KalmanOutput:
     """Constant-velocity Kalman filter over measurements ``z`` (n, 3) at times ``t_s``.
 
     Axes are independent with the same noise, so the 2x2 covariance is shared by x, y, z
-    (one scalar recursion). NaN rows are missing measurements (prediction only). A
-    measurement whose normalised innovation squared exceeds ``gate`` (χ²₃ 99.9 %) is
-    rejected; after ``reset_after`` consecutive frames without an accepted measurement the
-    track is declared lost and the next measurement re-initialises it.
+    (one scalar recursion). ``r``: 1σ per axis of each measurement, m (one value or one per
+    row). NaN rows are missing measurements (prediction only). A measurement whose
+    normalised innovation squared exceeds ``gate`` (χ²₃ 99.9 %) is rejected; after
+    ``reset_after`` consecutive frames without an accepted measurement, or ``max_coast_s``
+    seconds, the track is declared lost and the next measurement re-initialises it.
     """
     n = len(t_s)
     X = np.full((n, 6), np.nan)
     sig = np.full(n, np.nan)
     status = np.empty(n, dtype=object)
+    Pf = np.full((n, 2, 2), np.nan)
+    Pp = np.full((n, 2, 2), np.nan)
+    dts = np.zeros(n)
     x = np.zeros(3)
     v = np.zeros(3)
     p11 = p12 = p22 = 0.0
     alive = False
     missed = 0
-    t_prev = 0.0
-    r2 = r * r
+    t_prev = t_ok = 0.0
+    r2s = np.broadcast_to(np.asarray(r, float) ** 2, (n,))
+    nll = 0.0
     for i in range(n):
         zi = z[i]
-        has = bool(np.isfinite(zi).all())
+        r2 = float(r2s[i])
+        has = bool(np.isfinite(zi).all()) and math.isfinite(r2)
+        if alive and t_s[i] - t_ok > max_coast_s:
+            alive = False
         if not alive:
             if has:
                 x, v = zi.copy(), np.zeros(3)
                 p11, p12, p22 = r2, 0.0, v0 * v0
-                alive, missed, t_prev = True, 0, t_s[i]
+                alive, missed, t_prev, t_ok = True, 0, t_s[i], t_s[i]
                 status[i] = "init"
                 X[i, :3], X[i, 3:] = x, v
                 sig[i] = math.sqrt(p11)
+                Pf[i] = Pp[i] = ((p11, p12), (p12, p22))
             else:
                 status[i] = "lost"
             continue
         dt = float(t_s[i] - t_prev)
         t_prev = t_s[i]
+        dts[i] = dt
         # predict
         x = x + dt * v
         p11, p12, p22 = (
@@ -444,17 +469,20 @@ def cv_kalman(
             p12 + dt * p22 + q * dt * dt / 2,
             p22 + q * dt,
         )
+        Pp[i] = ((p11, p12), (p12, p22))
         st = "predict"
         if has:
             y = zi - x
             s = p11 + r2
             nis = float(y @ y) / s
+            nll += 3 * math.log(s) + min(nis, gate)
             if nis <= gate:
                 k1, k2 = p11 / s, p12 / s
                 x = x + k1 * y
                 v = v + k2 * y
                 p11, p12, p22 = (1 - k1) * p11, (1 - k1) * p12, p22 - k2 * p12
                 missed = 0
+                t_ok = t_s[i]
                 st = "update"
             else:
                 missed += 1
@@ -468,23 +496,78 @@ def cv_kalman(
         status[i] = st
         X[i, :3], X[i, 3:] = x, v
         sig[i] = math.sqrt(p11)
-    return KalmanOutput(X, sig, status)
+        Pf[i] = ((p11, p12), (p12, p22))
+    return KalmanOutput(X, sig, status, nll, Pf, Pp, dts)
+
+
+#: Process-noise spectral densities tried when the Kalman filter tunes itself, m²/s³ (a
+#: decade grid, then quarter decades around the best), and the measurements it tunes on.
+Q_GRID_M2_S3 = tuple(10.0**e for e in range(-10, 0))
+Q_TUNE_ROWS = 2000
+
+
+def tuned_kalman(
+    t_s: np.ndarray, z: np.ndarray, r: np.ndarray, *, q: float | None = None, **kw: Any
+) -> tuple[KalmanOutput, float]:
+    """:func:`cv_kalman` with its process noise ``q`` chosen by the innovations: the
+    value with the smallest innovation negative log-likelihood over the first
+    :data:`Q_TUNE_ROWS` rows, on :data:`Q_GRID_M2_S3` and then quarter decades around the
+    best (a given ``q`` is used as is). Returns the output and the q used."""
+    if q is None:
+        sl = slice(0, Q_TUNE_ROWS)
+        rr = np.broadcast_to(np.asarray(r, float), (len(t_s),))[sl]
+
+        def nll(qq: float) -> float:
+            return cv_kalman(t_s[sl], z[sl], q=qq, r=rr, **kw).nll
+
+        e = min(range(-10, 0), key=lambda k: nll(10.0**k))
+        q = 10.0 ** min((e - 0.5, e - 0.25, e, e + 0.25, e + 0.5), key=lambda k: nll(10.0**k))
+    return cv_kalman(t_s, z, q=q, r=r, **kw), q
+
+
+def rts_smooth(out: KalmanOutput) -> np.ndarray:
+    """Rauch–Tung–Striebel smoother over one :func:`cv_kalman` run (offline: uses the whole
+    stream): the smoothed state (n, 6); each segment between (re)initialisations separately,
+    NaN where the filter had no state."""
+    assert out.P is not None and out.P_pred is not None and out.dt is not None
+    n = len(out.state)
+    Xs = out.state.copy()
+    live = np.isfinite(out.state).all(axis=1)
+    Ps = out.P.copy()
+    for i in range(n - 2, -1, -1):
+        j = i + 1
+        if not (live[i] and live[j]) or out.status[j] in ("init", "lost", "reset"):
+            continue
+        F = np.array([[1.0, out.dt[j]], [0.0, 1.0]])
+        C = out.P[i] @ F.T @ np.linalg.inv(out.P_pred[j])
+        for a in range(3):
+            xf = np.array([out.state[i, a], out.state[i, 3 + a]])
+            xp = F @ xf
+            xs = xf + C @ (np.array([Xs[j, a], Xs[j, 3 + a]]) - xp)
+            Xs[i, a], Xs[i, 3 + a] = xs
+        Ps[i] = out.P[i] + C @ (Ps[j] - out.P_pred[j]) @ C.T
+    return Xs
 
 
 @dataclass(frozen=True)
 class FusionOptions:
     """Settings of :func:`fuse_points` (units in the names; ``window`` in frames).
 
-    ``weights``: ``adaptive`` (α = exp(−λ δ) from the IMU motion intensity δ =
-    max(‖a‖/θ_a, ‖ω‖/θ_ω)) or ``uniform``; ``compensation``: ``imu`` or ``none``;
-    ``filter``: ``cv-kalman`` or ``none``. The Kalman filter's process noise is a
-    white-acceleration spectral density ``q_m2_s3``, its measurement noise ``r_m`` the 1σ
-    per axis of a windowed point; ``gate`` is the χ²₃ bound on the normalised innovation.
+    ``weights`` of the window: ``estimated`` (1/σᵢ² from the noise model the stream's own
+    residuals give, :mod:`calibkit.tracking`), ``published`` (α = exp(−λ δ) from the IMU
+    motion intensity δ = max(‖a‖/θ_a, ‖ω‖/θ_ω); ``adaptive`` is its calibkit 0.1 name) or
+    ``uniform``; ``compensation``: ``imu`` or ``none``; ``lever_arm``: also estimate and
+    remove the camera's translation about its vibration pivot; ``filter``: ``cv-kalman`` or
+    ``none``, over the per-frame compensated points with the estimated noise (or ``r_m``)
+    and a white-acceleration spectral density ``q_m2_s3`` (None: tuned from the
+    innovations); ``smooth``: add the offline RTS smoother. ``gate`` is the χ²₃ bound on
+    the normalised innovation; ``track_gate_m`` seeds tracks, ``min_track`` points confirm
+    one.
     """
 
     window: int = 10
     max_window: int = 40
-    weights: str = "adaptive"  # "adaptive" | "uniform"
+    weights: str = "estimated"  # "estimated" | "published" | "adaptive" | "uniform"
     compensation: str = "imu"  # "imu" | "none"
     filter: str = "cv-kalman"  # "cv-kalman" | "none"
     theta_a_m_s2: float = 1.0
@@ -493,30 +576,36 @@ class FusionOptions:
     time_offset_s: float = 0.0
     max_gap_s: float = 0.05
     reference_window_s: float = 5.0
-    q_m2_s3: float = 0.0005
-    r_m: float = 0.01
+    q_m2_s3: float | None = None
+    r_m: float | None = None
     gate: float = 16.27
     reset_after: int = 15
     track_gate_m: float = 0.15
     robust: bool = True
+    lever_arm: bool = True
+    smooth: bool = False
+    min_track: int = 5
+    max_coast_s: float = 1.0
 
     def __post_init__(self) -> None:
         import math
 
         positive = ("theta_a_m_s2", "theta_w_rad_s", "max_gap_s", "reference_window_s",
-                    "q_m2_s3", "r_m", "gate", "track_gate_m")  # fmt: skip
+                    "q_m2_s3", "r_m", "gate", "track_gate_m", "max_coast_s")  # fmt: skip
+        optional = ("q_m2_s3", "r_m")
         for name in (*positive, "lambda_", "time_offset_s"):
             v = getattr(self, name)
+            if v is None and name in optional:
+                continue
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise InputError(f"FusionOptions.{name} must be a finite number, got {v!r}")
-        bad = [n for n in positive if getattr(self, n) <= 0] + (
-            ["lambda_"] if self.lambda_ < 0 else []
-        )
+        bad = [n for n in positive if getattr(self, n) is not None and getattr(self, n) <= 0]
+        bad += ["lambda_"] if self.lambda_ < 0 else []
         if bad:
             raise InputError(
                 f"FusionOptions.{bad[0]} must be positive, got {getattr(self, bad[0])!r}"
             )
-        for name in ("window", "max_window", "reset_after"):
+        for name in ("window", "max_window", "reset_after", "min_track"):
             if int(getattr(self, name)) < 1:
                 raise InputError(
                     f"FusionOptions.{name} must be at least 1, got {getattr(self, name)!r}"
@@ -525,8 +614,8 @@ class FusionOptions:
             raise InputError(
                 f"FusionOptions.max_window {self.max_window} is shorter than window {self.window}"
             )
-        choices = {"weights": ("adaptive", "uniform"), "compensation": ("imu", "none"),
-                   "filter": ("cv-kalman", "none")}  # fmt: skip
+        choices = {"weights": ("estimated", "published", "adaptive", "uniform"),
+                   "compensation": ("imu", "none"), "filter": ("cv-kalman", "none")}  # fmt: skip
         for name, ok in choices.items():
             if getattr(self, name) not in ok:
                 raise InputError(
@@ -553,7 +642,8 @@ STAGES: tuple[Stage, ...] = (
     Stage("window", "sliding window (uniform)", ""),
     Stage("imu", "IMU-compensated per-frame", "comp"),
     Stage("imu-window", "IMU-weighted window", "win"),
-    Stage("kalman", "IMU + window + Kalman", "kf"),
+    Stage("kalman", "IMU + Kalman (estimated noise)", "kf"),
+    Stage("smooth", "IMU + Kalman + RTS smoother (offline)", "rts"),
 )
 STAGE_LABELS = {st.id: st.label for st in STAGES}
 
@@ -646,6 +736,8 @@ def fuse_points(
     delta = np.full(n, np.nan)
     alpha = np.ones(n)
     comp = raw.copy()
+    R_bc = None
+    al = None
     if imu is not None:
         al = align_imu(imu, t, time_offset_s=P.time_offset_s, max_gap_s=P.max_gap_s)
         bad = (al.status != "ok") & (status == "ok")
@@ -663,49 +755,113 @@ def fuse_points(
                 raise InputError(
                     "IMU compensation needs T_imu_cam (--T-imu-cam, or --T-ee-imu with --handeye)"
                 )
-            comp, _ = compensate(
+            comp, R_bc = compensate(
                 p_cam, Tn, al.R_world_imu, np.asarray(T_imu_cam)[:3, :3], t,
                 reference_window_s=P.reference_window_s,
             )  # fmt: skip
-    elif P.compensation == "imu" or P.weights == "adaptive":
+    elif P.compensation == "imu" or P.weights in ("published", "adaptive"):
         raise InputError(
-            "IMU compensation and adaptive weights need an IMU stream (--imu); use --compensation none --weights uniform without one"
+            "IMU compensation and published weights need an IMU stream (--imu); use --compensation none --weights estimated or uniform without one"
         )
     comp[status != "ok"] = np.nan
-    ids = np.asarray(track) if track is not None else _tracks(t, frame_a, comp, P.track_gate_m)
+    model = _stream_model(t, frame_a, p_cam, Tn, comp, R_bc, al, P, track)
+    if model.pivot_applied:
+        comp = comp + model.correction
+    ids = model.track
+    outlier = model.outlier & (status == "ok")
+    status[outlier] = "outlier"
+    reason[outlier] = [
+        f"beyond the χ²₃ 99.9 % gate of every track (σ {1000 * sg:.1f} mm): not used"
+        for sg in model.sigma_m[outlier]
+    ]
+    unassoc = (ids < 0) & (status == "ok")
+    status[unassoc] = "unassociated"
+    reason[unassoc] = f"in no confirmed track (fewer than {P.min_track} points near it)"
+    use = status == "ok"
     win = np.full((n, 3), np.nan)
     win_len = np.zeros(n, int)
     kf = np.full((n, 6), np.nan)
+    rts = np.full((n, 6), np.nan)
     kf_sig = np.full(n, np.nan)
     kf_status = np.full(n, "", dtype=object)
-    w = alpha if P.weights == "adaptive" else np.ones(n)
+    q_used: dict[int, float] = {}
+    if P.weights == "estimated":
+        w: np.ndarray | None = 1.0 / model.sigma_m**2
+    elif P.weights in ("published", "adaptive"):
+        w = alpha.copy()
+    else:
+        w = None
+    zin = np.where(use[:, None], comp, np.nan)
+    r_meas = np.full(n, P.r_m) if P.r_m is not None else model.sigma_m
     for tr in np.unique(ids[ids >= 0]):
         rows = np.flatnonzero(ids == tr)
         rows = rows[np.argsort(t[rows], kind="stable")]
         win[rows], win_len[rows] = sliding_window(
-            comp[rows], w[rows] if P.weights == "adaptive" else None, P.window, max_k=P.max_window,
+            zin[rows], w[rows] if w is not None else None, P.window, max_k=P.max_window,
             robust=P.robust,
         )  # fmt: skip
         if P.filter == "cv-kalman":
-            out = cv_kalman(
-                t[rows], win[rows], q=P.q_m2_s3, r=P.r_m, gate=P.gate, reset_after=P.reset_after
-            )
+            out, q_used[int(tr)] = tuned_kalman(
+                t[rows], zin[rows], r_meas[rows], q=P.q_m2_s3, gate=P.gate,
+                reset_after=P.reset_after, max_coast_s=P.max_coast_s,
+            )  # fmt: skip
             kf[rows], kf_sig[rows], kf_status[rows] = out.state, out.sigma_pos, out.status
+            if P.smooth:
+                rts[rows] = rts_smooth(out)
     cols: dict[str, Any] = {"frame": frame_a, "t_s": t, "track": ids}
     for name, arr in (("raw", raw), ("comp", comp), ("win", win)):
         for j, a in enumerate("xyz"):
             cols[f"{name}_{a}_m"] = arr[:, j]
     cols["delta"] = delta
     cols["alpha"] = alpha
+    cols["sigma_m"] = model.sigma_m
     cols["window_len"] = win_len
     if P.filter == "cv-kalman":
         for j, a in enumerate(["x", "y", "z", "vx", "vy", "vz"]):
             cols[f"kf_{a}_{'m' if j < 3 else 'm_s'}"] = kf[:, j]
         cols["kf_sigma_m"] = kf_sig
         cols["kf_status"] = kf_status
+        if P.smooth:
+            for j, a in enumerate("xyz"):
+                cols[f"rts_{a}_m"] = rts[:, j]
     cols["status"] = status
     cols["reason"] = reason
-    return pd.DataFrame(cols)
+    df = pd.DataFrame(cols)
+    df.attrs["model"] = {
+        "tracks": len(np.unique(ids[ids >= 0])),
+        "seed_tracks": int(model.n_seed_tracks),
+        "noise": dict(zip(NOISE_TERMS, map(float, model.noise), strict=True)),
+        "lever_arm_m": [float(x) for x in model.pivot_m],
+        "lever_arm_sigma_m": [float(x) if math.isfinite(x) else None for x in model.pivot_sigma_m],
+        "lever_arm_applied": bool(model.pivot_applied),
+        "q_m2_s3": {str(k): float(v) for k, v in q_used.items()},
+        "outliers": int(outlier.sum()),
+    }
+    return df
+
+
+def _stream_model(
+    t: np.ndarray,
+    frame: np.ndarray,
+    p_cam: np.ndarray,
+    Tn: np.ndarray,
+    comp: np.ndarray,
+    R_bc: np.ndarray | None,
+    al: AlignedImu | None,
+    P: FusionOptions,
+    track: np.ndarray | None,
+) -> Any:
+    """Association, noise model and lever arm (:func:`calibkit.tracking.analyse`)."""
+    from calibkit.tracking import analyse
+
+    lever = None
+    if R_bc is not None and P.lever_arm:
+        lever = np.nan_to_num(Tn[:, :3, :3] - R_bc)
+    return analyse(
+        t, frame, comp, p_cam[:, 2], omega=al.omega_rms if al is not None else None,
+        acc=al.acc_rms if al is not None else None, lever=lever, gate_m=P.track_gate_m,
+        min_track=P.min_track, track=track,
+    )  # fmt: skip
 
 
 def estimate_time_offset(
@@ -722,7 +878,7 @@ def estimate_time_offset(
     """The IMU clock offset (``t_cam = t_imu + offset``) that best explains the jitter of
     the points: the compensated points' scatter about their running mean is smallest when
     the attitudes line up in time. Coarse grid over ±``search_s`` (5 ms), then a 0.5 ms
-    refinement, on the longest track within the first ``max_span_s`` seconds; the target
+    refinement and a parabolic vertex, on the longest track within the first ``max_span_s`` seconds; the target
     must be static or slow. Returns (offset s, residual scatter m)."""
     P = params or FusionOptions()
     t = np.asarray(t_s, float)
@@ -769,4 +925,13 @@ def estimate_time_offset(
     best = float(grid[int(np.argmin(vals))])
     fine = np.arange(best - 0.006, best + 0.006 + 1e-9, 0.0005)
     fv = np.array([scatter(o) for o in fine])
-    return float(fine[int(np.argmin(fv))]), float(fv.min())
+    k = int(np.argmin(fv))
+    off = float(fine[k])
+    if 0 < k < len(fine) - 1 and np.isfinite(fv[k - 1 : k + 2]).all():
+        # the scatter is smooth in the offset: the vertex of the parabola through the three
+        # samples around the minimum refines the 0.5 ms grid
+        a, b, c = fv[k - 1], fv[k], fv[k + 1]
+        den = a - 2 * b + c
+        if den > 0:
+            off += float(np.clip(0.5 * (a - c) / den, -1, 1)) * (fine[1] - fine[0])
+    return off, float(fv.min())

@@ -922,7 +922,9 @@ class FusionResult(Record):
     residual scatter it reached, m) and, when the truth is known, the errors per stage
     (``stages``, :func:`calibkit.evaluate.stage_errors`) and per stage and motion-intensity
     bin (``stages_by_motion``, :func:`calibkit.evaluate.stage_errors_by_motion`; empty
-    without an IMU); ``object_size_mm`` when relative errors were asked for."""
+    without an IMU); ``object_size_mm`` when relative errors were asked for; ``model``:
+    what the stream taught about itself (track count, noise-model coefficients, lever arm,
+    the Kalman q per track, outlier count; :func:`calibkit.fusion.fuse_points`)."""
 
     frame: str
     rows: Any  # pandas.DataFrame
@@ -933,6 +935,7 @@ class FusionResult(Record):
     stages: Any = None  # pandas.DataFrame | None
     stages_by_motion: Any = None  # pandas.DataFrame | None
     object_size_mm: float | None = None
+    model: dict[str, Any] | None = None
 
     @property
     def n_tracks(self) -> int:

@@ -903,7 +903,7 @@ def fuse_from_files(
         )  # fmt: skip
     return FusionResult(
         chain.frame_name, df, dc.asdict(opts), offset, scatter is not None, scatter, stages,
-        by_motion, object_size_mm,
+        by_motion, object_size_mm, df.attrs.get("model"),
     )  # fmt: skip
 
 

@@ -75,7 +75,7 @@ def main() -> None:
         stage_rows,
     )
     table(
-        "Final stage (IMU + window + Kalman) by motion intensity δ",
+        "Final stage (IMU + Kalman) by motion intensity δ",
         ["stream", "motion", "rows", "MAE mm", "RMSE mm", "rel. MAE"],
         bin_rows,
     )

@@ -5,16 +5,19 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from conftest import assert_one_line_error, run_cli
 
 from calibkit.datasets import read_imu_csv
 from calibkit.errors import InputError
 from calibkit.fusion import (
+    FusionOptions,
     FusionParams,
     ImuStream,
     align_imu,
     cv_kalman,
+    estimate_time_offset,
     fuse_points,
     sliding_window,
 )
@@ -70,7 +73,7 @@ def test_each_stage_beats_the_one_before(level: str) -> None:
         "raw per-frame (robot pose only)",
         "sliding window (uniform)",
         "IMU-weighted window",
-        "IMU + window + Kalman",
+        "IMU + Kalman (estimated noise)",
     )
     res = []
     for seed in (5, 6, 7):
@@ -204,7 +207,7 @@ def test_fuse_cli_end_to_end(vib: Path, tmp_path: Path) -> None:
         > rmse["sliding window (uniform)"]
         > rmse["IMU-weighted window"]
     )
-    assert rmse["IMU + window + Kalman"] < 4.0
+    assert rmse["IMU + Kalman (estimated noise)"] < 4.0
     for f in ("report.html", "positions.png", "weights.png", "stages.csv"):
         assert (tmp_path / "rep" / f).stat().st_size > 0
     assert (tmp_path / "f.rrd").stat().st_size > 0
@@ -413,3 +416,57 @@ def test_robust_window_ignores_a_gross_outlier() -> None:
     assert np.linalg.norm(robust[27] - truth) < 0.001
     # without outliers both agree to a fraction of the noise of the mean
     assert np.abs(plain[:25] - robust[:25]).max() < 0.0005
+
+
+def _platform(level: str, seed: int, duration: float):
+    from calibkit.synthetic.platform import platform_stream
+
+    s = platform_stream(level, np.random.default_rng(seed), duration)
+    rows = s["rows"]
+    frame = [r[0] for r in rows]
+    kidx = {f: i for i, f in enumerate(dict.fromkeys(frame))}
+    Tn = s["Tn"][np.array([kidx[f] for f in frame])]
+    truth = pd.DataFrame({"frame": frame, "target": [str(r[2]) for r in rows]})
+    truth[["x", "y", "z"]] = np.array([r[5] for r in rows])
+    t = np.array([r[1] for r in rows])
+    p = np.array([r[3] for r in rows])
+    return s, frame, t, p, Tn, truth
+
+
+@pytest.mark.parametrize("level,seed", [("moderate", 21), ("severe", 22)])
+def test_independent_platform_stream(level: str, seed: int) -> None:
+    """Streams built outside calibkit's vibration model (moving arm, tones + bursts, pivot,
+    blur noise, gross outliers, misses, yaw drift): one track per target, gross outliers
+    flagged, every stage better than the one before, the smoother better still."""
+    from calibkit.evaluate import stage_errors
+    from calibkit.synthetic.platform import T_IMU_CAM
+
+    s, frame, t, p, Tn, truth = _platform(level, seed, 25.0)
+    df = fuse_points(frame, t, p, Tn, imu=s["imu"], T_imu_cam=T_IMU_CAM,
+                     params=FusionOptions(smooth=True))  # fmt: skip
+    assert df.attrs["model"]["tracks"] == 5 and df["track"].max() == 4
+    # each track is one target
+    tgt = truth["target"].to_numpy()
+    for k in range(5):
+        _, c = np.unique(tgt[df["track"].to_numpy() == k], return_counts=True)
+        assert c.max() > 0.97 * c.sum()
+    # gross outliers clearly beyond the noise are flagged
+    gross = np.array([r[6] for r in s["rows"]])
+    sig = np.array([r[4] for r in s["rows"]])
+    clear = gross & (0.03 > 8 * sig)  # a 3 cm error is > 8σ: beyond the 4σ gate
+    assert (df["status"].to_numpy()[clear] == "outlier").mean() > 0.8
+    assert (df["status"] == "outlier").sum() < 3 * gross.sum() + 10
+    rm = stage_errors(df, truth).set_index("stage_id")["rmse_mm"]
+    assert rm["raw"] > rm["window"] > rm["imu-window"] > rm["kalman"] > rm["smooth"], rm.to_dict()
+
+
+def test_time_offset_on_independent_platform_stream() -> None:
+    """--imu-time-offset auto on such a stream: ±0.2 s recovered to ≤ 2 ms."""
+    from calibkit.synthetic.platform import T_IMU_CAM
+
+    s, _, t, p, Tn, _ = _platform("severe", 23, 30.0)
+    imu = s["imu"]
+    for off in (0.17, -0.12):
+        shifted = ImuStream(imu.t_s - off, imu.acc, imu.gyro, imu.quat_xyzw)
+        est, _ = estimate_time_offset(t, p, Tn, shifted, T_IMU_CAM)
+        assert abs(est - off) < 0.002, (off, est)

@@ -111,10 +111,24 @@ Examples:
 )
 @click.option(
     "--weights",
-    type=click.Choice(["adaptive", "uniform"]),
-    default="adaptive",
+    type=click.Choice(["estimated", "published", "adaptive", "uniform"]),
+    default="estimated",
     show_default=True,
-    help="α = exp(−λ δ) from the IMU motion intensity, or equal weights.",
+    help="Window weights: 1/σ² from the noise model fitted to the stream's own residuals "
+    "(σ = c0 + c_z·z² + c_ω·‖ω‖ + c_a·‖a‖), the published α = exp(−λ δ) of the IMU motion "
+    "intensity (adaptive: its old name), or equal weights.",
+)
+@click.option(
+    "--lever-arm/--no-lever-arm",
+    default=True,
+    show_default=True,
+    help="Estimate the camera's translation about its vibration pivot and remove it "
+    "(applied only when significant).",
+)
+@click.option(
+    "--smooth",
+    is_flag=True,
+    help="Add an offline RTS smoother after the Kalman filter (recorded streams).",
 )
 @click.option(
     "--compensation",
@@ -158,16 +172,16 @@ Examples:
     "--q-m2-s3",
     "q",
     type=Real(min=0, min_open=True),
-    default=0.0005,
-    show_default=True,
-    help="Kalman process noise: white-acceleration spectral density, m²/s³.",
+    default=None,
+    help="Kalman process noise: white-acceleration spectral density, m²/s³  [default: tuned "
+    "per track from the innovations].",
 )
 @click.option(
     "--r-mm",
     type=Real(min=0, min_open=True),
-    default=10.0,
-    show_default=True,
-    help="Kalman measurement noise (1σ per axis of a windowed point), mm.",
+    default=None,
+    help="Kalman measurement noise (1σ per axis of a point), mm  [default: the estimated "
+    "noise model, per point].",
 )
 @click.option(
     "--reset-after",
@@ -228,6 +242,8 @@ def fuse(
     window,
     max_window,
     weights,
+    lever_arm,
+    smooth,
     compensation,
     filter_,
     theta_a,
@@ -246,8 +262,10 @@ def fuse(
     force,
 ) -> None:
     """Fuse a stream of per-frame localised points into stable target positions: IMU attitude
-    compensation, an adaptive sliding window weighted by the IMU motion intensity, and a
-    constant-velocity Kalman filter per track. Frames the IMU cannot cover are flagged."""
+    (and lever-arm) compensation, association of detections to targets, a noise model
+    learned from the stream's own residuals, a robust inverse-variance sliding window, and
+    a constant-velocity Kalman filter per track tuned from its innovations (--smooth: plus
+    an RTS smoother). Outliers and frames the IMU cannot cover are flagged."""
     from calibkit.fusion import FusionOptions
     from calibkit.render.files import write_fused_csv
     from calibkit.render.text import fusion_lines
@@ -263,7 +281,8 @@ def fuse(
     opts = FusionOptions(
         window=window, max_window=max_window or max(40, window), weights=weights, compensation=compensation,
         filter=filter_, theta_a_m_s2=theta_a, theta_w_rad_s=theta_w, lambda_=lam,
-        max_gap_s=max_imu_gap_ms / 1000, q_m2_s3=q, r_m=r_mm / 1000, reset_after=reset_after,
+        max_gap_s=max_imu_gap_ms / 1000, q_m2_s3=q, r_m=r_mm / 1000 if r_mm is not None else None,
+        reset_after=reset_after, lever_arm=lever_arm, smooth=smooth,
     )  # fmt: skip
     result = fuse_from_files(
         points_path, frames=frames, imu=imu, T_imu_cam=t_imu_cam, T_ee_imu=t_ee_imu, handeye=handeye,

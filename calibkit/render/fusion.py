@@ -4,6 +4,7 @@ weights."""
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -24,6 +25,7 @@ _CURVES = (
     ("comp", "IMU-compensated", {"color": "#6b9bd1", "lw": 0.8}),
     ("win", "IMU-weighted window", {"color": "#d62728", "lw": 1.3}),
     ("kf", "+ Kalman", {"color": "k", "lw": 1.5}),
+    ("rts", "+ RTS smoother", {"color": "#9467bd", "lw": 1.5}),
 )
 
 
@@ -63,6 +65,14 @@ def fusion_document(result: FusionResult, *, command: str = "") -> Document:
             else ""
         )
     )
+    if result.model:
+        from calibkit.render.text import model_line
+
+        rep.text(
+            "- " + model_line(result.model) + " — association, noise model and lever arm are "
+            "estimated from this stream's own residuals (`calibkit.tracking`); outliers are kept "
+            "out of every estimate and flagged in the CSV (`status` outlier)."
+        )
     counts = df["status"].value_counts()
     rep.table(["status", "rows"], [(k, int(v)) for k, v in counts.items()])
     if "kf_status" in df.columns:
@@ -76,6 +86,7 @@ def fusion_document(result: FusionResult, *, command: str = "") -> Document:
               r["rmse_x_mm"], r["rmse_y_mm"], r["rmse_z_mm"]) for _, r in result.stages.iterrows()],
             decimals=2,
         )  # fmt: skip
+        _no_gain(rep, result.stages)
         if result.object_size_mm:
             rep.text(
                 f"Relative to the object size ({result.object_size_mm:g} mm): "
@@ -94,10 +105,23 @@ def fusion_document(result: FusionResult, *, command: str = "") -> Document:
     if np.isfinite(df["delta"]).any():
         rep.figure(
             "weights.png",
-            "Bursts of vibration raise δ and push the frames' weights towards 0",
-            _weights_figure(df),
+            "Bursts of vibration raise δ and the detections' noise, and push their weights towards 0",
+            _weights_figure(df, str(result.options.get("weights", ""))),
         )
     return rep
+
+
+def _no_gain(rep: Document, stages: pd.DataFrame) -> None:
+    """Say so when a stage does not beat the one before it (the per-frame IMU stage is
+    compared with the raw points only, as it is not a refinement of the uniform window)."""
+    chain = [r for _, r in stages.iterrows() if r["stage_id"] != "imu"]
+    bad = [
+        f"**{b['stage']}** ({b['rmse_mm']:.2f} mm) does not improve on {a['stage']} ({a['rmse_mm']:.2f} mm)"
+        for a, b in itertools.pairwise(chain)
+        if b["rmse_mm"] >= a["rmse_mm"]
+    ]
+    if bad:
+        rep.text("On this stream: " + "; ".join(bad) + ".")
 
 
 def _by_motion(rep: Document, result: FusionResult) -> None:
@@ -150,18 +174,26 @@ def _positions_figure(tr0: pd.DataFrame) -> bytes:
     return png_bytes(fig)
 
 
-def _weights_figure(df: pd.DataFrame) -> bytes:
+def _weights_figure(df: pd.DataFrame, kind: str) -> bytes:
     fig = new_figure((11, 3.2))
     ax = fig.subplots()
     t = df["t_s"].to_numpy()
     ax.plot(t, df["delta"], color="#ff7f0e", lw=0.8, label="motion intensity δ")
     ax.set_ylabel("δ")
     ax2 = ax.twinx()
-    ax2.plot(t, df["alpha"], color="#2ca02c", lw=0.8, label="weight α = exp(−λδ)")
-    ax2.set_ylabel("α")
-    ax2.set_ylim(0, 1.05)
+    if kind == "estimated" and "sigma_m" in df.columns:
+        ax2.plot(t, 1000 * df["sigma_m"], color="#2ca02c", lw=0.8,
+                 label="estimated noise σ per axis (weight 1/σ²)")  # fmt: skip
+        ax2.set_ylabel("σ [mm]")
+        ax2.set_ylim(bottom=0)
+        title = "IMU motion intensity and the estimated noise of each detection"
+    else:
+        ax2.plot(t, df["alpha"], color="#2ca02c", lw=0.8, label="weight α = exp(−λδ)")
+        ax2.set_ylabel("α")
+        ax2.set_ylim(0, 1.05)
+        title = "IMU motion intensity and frame weights"
     ax.set_xlabel("time [s]")
-    ax.set_title("IMU motion intensity and frame weights")
+    ax.set_title(title)
     fig.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.07, 0.88))
     fig.tight_layout()
     return png_bytes(fig)

@@ -173,6 +173,32 @@ def localize_lines(result: LocalizationResult, *, out: Where) -> list[str]:
     ]
 
 
+def model_line(model: dict) -> str:
+    """One line of what a fused stream learned about itself (FusionResult.model)."""
+    c = model["noise"]
+    s = (
+        f"stream model: {model['tracks']} track(s), {model['outliers']} outlier(s); noise σ = "
+        f"{1000 * c['c0_m']:.2f} mm + {1000 * c['cz_m_per_m2']:.2f} mm·z²[m] + "
+        f"{1000 * c['comega_m_per_rad_s']:.2f} mm·‖ω‖[rad/s] + {1000 * c['cacc_m_per_m_s2']:.2f} mm·‖a‖[m/s²]"
+    )
+    if model["lever_arm_applied"]:
+        s += (
+            "; lever arm "
+            + " ".join(f"{1000 * v:+.1f}" for v in model["lever_arm_m"])
+            + " mm (camera frame)"
+        )
+    else:
+        s += "; lever arm not significant"
+    q = list(model["q_m2_s3"].values())
+    if q:
+        s += (
+            f"; Kalman q {min(q):.1e}–{max(q):.1e} m²/s³"
+            if len(q) > 1
+            else f"; Kalman q {q[0]:.1e} m²/s³"
+        )
+    return s
+
+
 def fusion_lines(result: FusionResult, *, out: Where, report_dir: Where | None = None) -> list[str]:
     """Summary of a :class:`calibkit.results.FusionResult`: the estimated IMU offset, row
     and track counts, the errors per stage (with the truth) and where the report is."""
@@ -185,11 +211,18 @@ def fusion_lines(result: FusionResult, *, out: Where, report_dir: Where | None =
     lines.append(
         f"{len(result.rows)} rows, {result.n_tracks} track(s); {counts}; wrote {out} ({result.frame} frame)"
     )
+    if result.model:
+        lines.append(model_line(result.model))
     if result.stages is not None:
         lines.append(f"{'stage':<34} {'n':>6} {'MAE':>8} {'STD':>8} {'RMSE':>8}  (3D error, mm)")
+        prev = None
         for _, r in result.stages.iterrows():
+            worse = prev is not None and r["rmse_mm"] >= prev and r["stage_id"] != "imu"
+            if r["stage_id"] != "imu":
+                prev = r["rmse_mm"]
             lines.append(
                 f"{r['stage']:<34} {int(r['n']):>6} {r['mae_mm']:>8.2f} {r['std_mm']:>8.2f} {r['rmse_mm']:>8.2f}"
+                + ("  (no better than the stage before)" if worse else "")
                 + (
                     f"  ({r['rel_mae_pct']:.2f} % of {result.object_size_mm:g} mm)"
                     if result.object_size_mm
