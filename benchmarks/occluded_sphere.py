@@ -4,8 +4,8 @@ scenes with tilted planar leaves (`synth scene --leaves tilted`: one or two leav
 neighbours' leaves), fruit of 70 mm at 0.3–0.7 m, light depth holes, boxes of the visible
 part. Per occlusion level and seed: 3D RMSE and median error to the true centre of both
 estimators and their ratio (target: sphere RMSE <= 0.3x weighted_centroid's and median
-<= 3 mm at each level). Then the speed of `sphere` on 20 boxes of a 640x480 frame
-(target >= 30 frames/s).
+<= 3 mm at each level). Then the speed of `sphere` on 20 boxes of a 640x480 frame, steady state after one
+warm-up call (its imports are paid once per process; target >= 30 frames/s).
 
 Run: .venv/bin/python benchmarks/occluded_sphere.py [--frames 12] [--seeds 11,12,13]
 """
@@ -83,6 +83,7 @@ def speed(root: Path) -> None:
         boxes = pd_boxes(d, f.stem, cam.size)
         frames.append((depth, boxes))
     n_boxes = sum(len(b) for _, b in frames)
+    est_sphere(cam, frames[0][0], frames[0][1][0], radius_m=0.025)  # imports (once per process)
     t0 = time.perf_counter()
     reps = 5
     for _ in range(reps):

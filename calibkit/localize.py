@@ -222,6 +222,53 @@ CURVATURE_WEIGHT = 1.0
 PLANAR_RATIO = 1.5
 
 
+def _surfaces(d: np.ndarray, ok: np.ndarray, gap_m: float | None) -> tuple[np.ndarray, int]:
+    """The box's depth split into surfaces: 4-connected regions (labels 1..n, 0 on the
+    jumps between them) and their count."""
+    import cv2
+
+    # Surfaces = 4-connected regions without depth jumps. Jumps are found on the 3x3
+    # median of the depth (edges kept, noise σ about halved), so that noisy neighbours
+    # along a fruit/leaf boundary only 2 cm apart do not bridge the two surfaces:
+    # neighbours differing by more than `gap` (default max(6 mm, 2√2 σ of the raw depth
+    # noise)) are boundaries.
+
+    ds = cv2.medianBlur(np.where(ok, d, 0.0).astype(np.float32), 3)
+    # where most neighbours have no depth the 3x3 median is 0: keep the raw depth there
+    ds = np.where(ds > 0, ds, d).astype(np.float32)
+    ds[~ok] = np.nan
+    # Invalid pixels (sensor holes, bands at depth edges) take the depth of their nearest
+    # valid pixel for the jump test only: scattered holes must not cut a fruit's surface
+    # into fragments, while a hole between fruit and leaf still holds the jump between them.
+    # (OpenCV's distance transform labels every valid pixel, in raster order, and each
+    # pixel with its nearest one: 3x faster than scipy's for these small boxes)
+    _, nearest = cv2.distanceTransformWithLabels(
+        (~ok).astype(np.uint8), cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL
+    )
+    ds = ds[ok][nearest - 1] if ok.any() else ds
+    dz_u = np.abs(np.diff(ds, axis=1))
+    dz_v = np.abs(np.diff(ds, axis=0))
+    # Depth noise from second differences (they cancel the surface slope): var = 6 σ².
+    d2 = np.abs(d[:, :-2] - 2 * d[:, 1:-1] + d[:, 2:])
+    d2 = d2[np.isfinite(d2)]
+    sigma_z = (
+        1.4826 * float(np.partition(d2, d2.size // 2)[d2.size // 2]) / np.sqrt(6)
+        if d2.size
+        else 0.003
+    )
+    gap = gap_m if gap_m is not None else max(0.006, 2 * np.sqrt(2) * sigma_z)
+    jump = np.zeros(d.shape, dtype=bool)
+    ju = ~(dz_u <= gap)
+    jv = ~(dz_v <= gap)
+    jump[:, :-1] |= ju
+    jump[:, 1:] |= ju
+    jump[:-1, :] |= jv
+    jump[1:, :] |= jv
+    n_lab, regions = cv2.connectedComponents((~jump).astype(np.uint8), connectivity=4)
+    n_regions = int(n_lab) - 1  # label 0: the boundary pixels
+    return regions, n_regions
+
+
 def est_sphere(
     camera: CameraModel,
     depth: np.ndarray,
@@ -257,42 +304,7 @@ def est_sphere(
             ratio,
             "centre",
         )
-    # Surfaces = 4-connected regions without depth jumps. Jumps are found on the 3x3
-    # median of the depth (edges kept, noise σ about halved), so that noisy neighbours
-    # along a fruit/leaf boundary only 2 cm apart do not bridge the two surfaces:
-    # neighbours differing by more than `gap` (default max(6 mm, 2√2 σ of the raw depth
-    # noise)) are boundaries.
-    import cv2
-    from scipy import ndimage
-
-    ds = cv2.medianBlur(np.where(ok, d, 0.0).astype(np.float32), 3)
-    # where most neighbours have no depth the 3x3 median is 0: keep the raw depth there
-    ds = np.where(ds > 0, ds, d).astype(np.float32)
-    ds[~ok] = np.nan
-    # Invalid pixels (sensor holes, bands at depth edges) take the depth of their nearest
-    # valid pixel for the jump test only: scattered holes must not cut a fruit's surface
-    # into fragments, while a hole between fruit and leaf still holds the jump between them.
-    _, (iy, ix) = ndimage.distance_transform_edt(~ok, return_indices=True)
-    ds = ds[iy, ix]
-    dz_u = np.abs(np.diff(ds, axis=1))
-    dz_v = np.abs(np.diff(ds, axis=0))
-    # Depth noise from second differences (they cancel the surface slope): var = 6 σ².
-    d2 = np.abs(d[:, :-2] - 2 * d[:, 1:-1] + d[:, 2:])
-    d2 = d2[np.isfinite(d2)]
-    sigma_z = (
-        1.4826 * float(np.partition(d2, d2.size // 2)[d2.size // 2]) / np.sqrt(6)
-        if d2.size
-        else 0.003
-    )
-    gap = gap_m if gap_m is not None else max(0.006, 2 * np.sqrt(2) * sigma_z)
-    jump = np.zeros(d.shape, dtype=bool)
-    ju = ~(dz_u <= gap)
-    jv = ~(dz_v <= gap)
-    jump[:, :-1] |= ju
-    jump[:, 1:] |= ju
-    jump[:-1, :] |= jv
-    jump[1:, :] |= jv
-    regions, n_regions = ndimage.label(~jump)
+    regions, n_regions = _surfaces(d, ok, gap_m)
     u, v, z = uu[ok], vv[ok], d[ok].astype(float)
     labels = regions[ok] - 1  # -1: boundary pixels, left out
     s_r = radius_sigma_m if radius_sigma_m is not None else 0.25 * radius_m
@@ -341,14 +353,23 @@ def est_sphere(
         big = [lab for lab in big if sizes[lab] >= 0.15 * largest]
     X0, Y0 = int(uu[0, 0]), int(vv[0, 0])
     grid = camera.normalized_grid[Y0 : Y0 + d.shape[0], X0 : X0 + d.shape[1]][ok]
+    cands = []
+    finite_grid = np.isfinite(grid).all(axis=1)
     for lab in big:
         m = labels == lab
-        P = np.column_stack([grid[m] * z[m][:, None], z[m]])
-        P = P[np.isfinite(P).all(axis=1)]
-        if len(P) < min_points:
-            continue
-        step = max(1, len(P) // max_fit_points)  # an even subsample is plenty for 4 unknowns
-        fit = _fit_sphere(P[::step], radius_m, s_r)
+        idx = np.flatnonzero(m & finite_grid)
+        if len(idx) >= min_points:
+            n_full = len(idx)
+            # an even subsample of at least max_fit_points (under 2x that): plenty for 4
+            # unknowns, and enough for the curvature test on a small fruit's cap
+            idx = idx[:: max(1, n_full // max_fit_points)]
+            P = np.empty((len(idx), 3))
+            P[:, :2] = grid[idx] * z[idx, None]
+            P[:, 2] = z[idx]
+            cands.append((m, P, n_full))
+    fits = _fit_spheres([P for _, P, _ in cands], radius_m, s_r)
+    fx, fy, cx, cy = camera.fx, camera.fy, camera.cx, camera.cy
+    for (m, P, n_full), fit in zip(cands, fits, strict=True):
         if fit is None:
             continue
         c, r, noise = fit
@@ -360,7 +381,8 @@ def est_sphere(
         if c[2] > 1.6 * 2 * radius_m * camera.fx / max(W, H, 1.0):
             continue
         # The centre must project near the box and lie within a radius or two behind the surface.
-        uv_c = camera.project(c[None])[0]
+        # (pinhole: a tolerance of half a box does not need the distortion model)
+        uv_c = (fx * c[0] / c[2] + cx, fy * c[1] / c[2] + cy) if c[2] > 0 else (np.nan, np.nan)
         z_surf = float(np.partition(P[:, 2], len(P) // 2)[len(P) // 2])
         if not (
             np.all(np.isfinite(uv_c))
@@ -379,13 +401,13 @@ def est_sphere(
         coverage = float(np.clip(span_u * span_v, 1e-3, 1.0))
         # Curvature evidence: a leaf or a box side is flat, so a plane fits it about as
         # well as the sphere does; fruit is curved and a plane leaves a large residual.
-        Q = P[::step] - P[::step].mean(axis=0)
-        plane_rms = float(np.linalg.svd(Q, compute_uv=False)[-1]) / np.sqrt(len(Q))
+        Q = P - P.mean(axis=0)
+        plane_rms = float(np.sqrt(max(float(np.linalg.eigvalsh(Q.T @ Q)[0]), 0.0) / len(Q)))
         curved = float(np.clip(plane_rms / max(noise, 1e-5), 1.0, 20.0))
         cost = (
             np.log(noise)
             + 0.5 * ((r - radius_m) / s_r) ** 2
-            - 0.1 * np.log(len(P))
+            - 0.1 * np.log(n_full)
             - 2.0 * np.log(coverage)
             - CURVATURE_WEIGHT * np.log(curved)
         )
@@ -393,7 +415,7 @@ def est_sphere(
         # it competes only with other flat surfaces (a small fruit cap can be nearly flat).
         flat = curved < PLANAR_RATIO
         if best is None or (best[5] and not flat) or (best[5] == flat and cost < best[0]):
-            best = (float(cost), c, r, noise, len(P), flat)
+            best = (float(cost), c, r, noise, n_full, flat)
     if best is None:
         return _reject(
             "no surface with enough depth pixels in the box fits a sphere", ratio, "centre"
@@ -421,49 +443,93 @@ def est_sphere(
     )
 
 
-def _fit_sphere(
-    P: np.ndarray, radius_m: float, s_r: float
-) -> tuple[np.ndarray, float, float] | None:
-    """Robust Gauss–Newton sphere fit with a radius prior; (centre, radius, residual σ) or None."""
-    h = len(P) // 2  # medians by partition: np.median's overhead dominated these small fits
-    med = np.partition(P, h, axis=0)[h]
-    ray = med / np.linalg.norm(med)
+def _fit_spheres(
+    Ps: list[np.ndarray], radius_m: float, s_r: float, *, iterations: int = 6
+) -> list[tuple[np.ndarray, float, float] | None]:
+    """Robust Gauss–Newton sphere fits with a radius prior, all surfaces of a box at once
+    (padded to the largest; one batched 4x4 solve per iteration — for these small fits the
+    call overhead, not the arithmetic, is the cost). Per surface: (centre, radius, residual
+    σ) or None. Each starts one radius behind the surface's median point, Huber weights at
+    2 σ, the prior ``r ~ N(radius_m, s_r²)``; a fit stops when its step is below 5 % of its
+    noise (a fraction of a mm)."""
+    m = len(Ps)
+    if m == 0:
+        return []
+    N = max(len(P) for P in Ps)
+    X = np.zeros((m, N, 3))
+    mask = np.zeros((m, N))
+    med = np.empty((m, 3))
+    for i, P in enumerate(Ps):
+        X[i, : len(P)] = P
+        mask[i, : len(P)] = 1.0
+        med[i] = np.partition(P, len(P) // 2, axis=0)[len(P) // 2]
+    ray = med / np.linalg.norm(med, axis=1, keepdims=True)
     c = med + radius_m * ray
-    r = radius_m
-    diff = P - c
-    dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    e = dist - r
-    noise = max(1.4826 * float(np.partition(np.abs(e), h)[h]), 1e-4)
-    J = np.empty((len(P), 4))
-    J[:, 3] = -1.0
-    for _ in range(8):  # GN iterations; the fits that run out are non-fruit surfaces
+    r = np.full(m, radius_m)
+    X[mask == 0] = med[np.nonzero(mask == 0)[0]]  # padding: harmless points with weight 0
+
+    def resid(c: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        diff = X - c[:, None, :]
+        dist = np.sqrt(np.einsum("mni,mni->mn", diff, diff))
+        return diff, dist, dist - r[:, None]
+
+    def mad(e: np.ndarray) -> np.ndarray:
+        return np.array([
+            max(1.4826 * float(np.partition(np.abs(e[i, : len(P)]), len(P) // 2)[len(P) // 2]), 1e-4)
+            for i, P in enumerate(Ps)
+        ])  # fmt: skip
+
+    diff, dist, e = resid(c, r)
+    noise = mad(e)
+    live = np.ones(m, bool)
+    J = np.empty((m, N, 4))
+    J[:, :, 3] = -1.0
+    prior = np.zeros((m, 4, 4))
+    for _ in range(iterations):
         k = 2.0 * noise
-        ae = np.abs(e)
-        w = np.minimum(1.0, k / np.maximum(ae, 1e-12))
-        J[:, :3] = -diff / np.maximum(dist, 1e-12)[:, None]
-        Jw = J * w[:, None]
-        A = Jw.T @ J
-        g = Jw.T @ e
-        A[3, 3] += (noise / s_r) ** 2
-        g[3] += (r - radius_m) * (noise / s_r) ** 2
+        w = mask * np.minimum(1.0, k[:, None] / np.maximum(np.abs(e), 1e-12))
+        J[:, :, :3] = -diff / np.maximum(dist, 1e-12)[:, :, None]
+        Jw = J * w[:, :, None]
+        JwT = Jw.transpose(0, 2, 1)
+        A = JwT @ J  # (batched matmul: einsum is 10x slower on these shapes)
+        g = (JwT @ e[:, :, None])[:, :, 0]
+        pw = (noise / s_r) ** 2
+        prior[:, 3, 3] = pw
+        A = A + prior
+        g[:, 3] += (r - radius_m) * pw
         try:
-            step = -np.linalg.solve(A, g)
+            step = -np.linalg.solve(A, g[:, :, None])[:, :, 0]
         except np.linalg.LinAlgError:
-            return None
-        c, r = c + step[:3], r + step[3]
-        diff = P - c
-        dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-        e = dist - r
-        # Huber-weighted RMS as the running scale (a median per iteration costs more than the step).
-        noise = max(float(np.sqrt(np.sum(w * e * e) / np.sum(w))), 1e-4)
-        if step @ step < (0.01 * noise) ** 2:  # 1 % of the noise: far below what matters
+            return [_fit_one(P, radius_m, s_r) for P in Ps] if m > 1 else [None]
+        step[~live] = 0.0
+        c, r = c + step[:, :3], r + step[:, 3]
+        diff, dist, e = resid(c, r)
+        sw = w.sum(axis=1)
+        noise = np.maximum(np.sqrt((w * e * e).sum(axis=1) / np.maximum(sw, 1e-300)), 1e-4)
+        live &= np.einsum("mi,mi->m", step, step) >= (0.05 * noise) ** 2
+        if not live.any():
             break
-    noise = max(1.4826 * float(np.partition(np.abs(e), h)[h]), 1e-4)
-    if not (np.isfinite(c).all() and 0 < r < 4 * radius_m):
+    noise = mad(e)
+    out: list[tuple[np.ndarray, float, float] | None] = []
+    for i in range(m):
+        ci, ri = c[i], float(r[i])
+        if not (np.isfinite(ci).all() and 0 < ri < 4 * radius_m):
+            out.append(None)
+            continue
+        if np.dot(ci, ray[i]) < np.dot(
+            med[i], ray[i]
+        ):  # the centre lies behind the visible surface
+            ci = med[i] + ri * ray[i]
+        out.append((ci, ri, float(noise[i])))
+    return out
+
+
+def _fit_one(P: np.ndarray, radius_m: float, s_r: float) -> tuple[np.ndarray, float, float] | None:
+    """One surface alone (when a batched solve met a singular system)."""
+    try:
+        return _fit_spheres([P], radius_m, s_r)[0]
+    except np.linalg.LinAlgError:
         return None
-    if np.dot(c, ray) < np.dot(med, ray):  # the centre lies behind the visible surface
-        c = med + r * ray
-    return c, float(r), noise
 
 
 ESTIMATORS: dict[str, Callable[..., Estimate]] = {
