@@ -35,7 +35,7 @@ import logging
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, cast
+from typing import Any, ClassVar, Literal, cast, overload
 
 import numpy as np
 
@@ -740,11 +740,19 @@ def _solve(
     return k, poses, prob, info
 
 
+#: Noise inflation of a residual minus the median of its 8 neighbours' (Gaussian noise).
+DETREND_INFLATION = float(np.sqrt(1 + np.pi / 16))
+
+
 def _view_noise(r: np.ndarray, pts: _Points, prior_dof: float = 10.0) -> np.ndarray:
     """Per-view corner noise σ (px per coordinate) from residuals: each view's sum of
     squares over its 2 n - 6 degrees of freedom, shrunk towards the pooled σ with
     ``prior_dof`` pseudo-observations (a view of 12 corners does not get a weight from 18
-    residuals alone)."""
+    residuals alone). The residuals are first detrended (:func:`_detrended`, rescaled by
+    the √(1 + π/2k) the neighbours' median adds): a smooth residual field is model error,
+    not corner noise, and must not down-weight the close, wide views that carry the
+    distortion."""
+    r = _detrended(r, pts) / DETREND_INFLATION
     ss = np.bincount(pts.view, weights=np.sum(r**2, axis=1), minlength=pts.n_views)
     dof = np.maximum(2 * np.bincount(pts.view, minlength=pts.n_views) - 6, 1)
     pooled = ss.sum() / dof.sum()
@@ -786,6 +794,7 @@ class _Fit:
     flagged_kept: dict[str, RejectedView] = field(default_factory=dict)
     prob: _Problem | None = None
     view_sigma: np.ndarray | None = None
+    notes: list[str] = field(default_factory=list)
 
     @property
     def views(self) -> list[ViewObservation]:
@@ -858,31 +867,90 @@ def _rejection_round(fit: _Fit, opts: CalibrationOptions) -> tuple[bool, float]:
     e = np.linalg.norm(r, axis=1)
     sigma = median(e) / float(np.sqrt(2 * np.log(2)))
     thr = max(opts.corner_threshold_sigma * sigma, opts.corner_threshold_floor_px)
-    out = np.nonzero(e > thr)[0]
+    # A corner is an outlier when it is far off *and* off the residual field of its
+    # neighbours on the board: a model still short at the periphery (wide fisheye views)
+    # leaves a smooth field there that is no reason to drop corners.
+    # The threshold also scales with the noise of the corner's own neighbourhood (its
+    # board neighbours in the view): close views of a wide lens have noisier corners.
+    dv, local = _detrended(r, pts, with_scale=True)
+    de = np.linalg.norm(dv, axis=1)
+    sigma_d = median(de) / float(np.sqrt(2 * np.log(2)))
+    thr_d = max(opts.corner_threshold_sigma * sigma_d, opts.corner_threshold_floor_px)
+    thr_j = np.maximum(thr, opts.corner_threshold_sigma * local)
+    out = np.nonzero((e > thr_j) & (de > thr_d))[0]
     for j in out:
         vi = fit.active[va[j]]
         fit.masks[vi][pa[j]] = False
         fit.rejected_corners.append(
             RejectedCorner(fit.usable[vi].name, int(fit.usable[vi].ids[pa[j]]), float(e[j]))
         )
-    keep = e <= thr  # judge views on the corners that survive this round
+    keep = np.ones(len(e), bool)
+    keep[out] = False  # judge views on the corners that survive this round
     n = len(fit.active)
-    view_rms = np.array(
-        [np.sqrt(np.mean(e[(va == i) & keep] ** 2)) if np.any((va == i) & keep) else np.inf for i in range(n)]
-    )  # fmt: skip
-    dropped = _drop_views(fit, view_rms, opts)
+
+    def rms(x: np.ndarray) -> np.ndarray:
+        return np.array(
+            [np.sqrt(np.mean(x[(va == i) & keep] ** 2)) if np.any((va == i) & keep) else np.inf for i in range(n)]
+        )  # fmt: skip
+
+    dropped = _drop_views(fit, rms(e), opts, rms(de))
     return bool(out.size) or dropped, float(np.max(e[keep]))
 
 
-def _drop_views(fit: _Fit, view_rms: np.ndarray, opts: CalibrationOptions) -> bool:
-    """Drop active views whose RMS stands out, that have too few inliers left or too large
-    a share of outliers — unless fewer than 3 views would remain: then they are kept and
-    listed in ``flagged_kept``. Returns whether views were dropped."""
+@overload
+def _detrended(
+    r: np.ndarray, pts: _Points, k: int = ..., *, with_scale: Literal[False] = ...
+) -> np.ndarray: ...
+@overload
+def _detrended(
+    r: np.ndarray, pts: _Points, k: int = ..., *, with_scale: Literal[True]
+) -> tuple[np.ndarray, np.ndarray]: ...
+def _detrended(
+    r: np.ndarray, pts: _Points, k: int = 8, *, with_scale: bool = False
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Each corner's residual minus the coordinate-wise median residual of its ``k``
+    nearest neighbours on the board in the same view (itself excluded): what a smooth
+    residual field (a model short at the periphery, a slightly bent board) does not
+    explain. Views with fewer than k + 1 corners keep their residuals. ``with_scale``:
+    also the neighbours' noise σ per corner (median residual norm / 1.1774, px)."""
+    from scipy.spatial import cKDTree
+
+    out = r.copy()
+    e = np.linalg.norm(r, axis=1)
+    scale = np.zeros(len(r))
+    for i in range(pts.n_views):
+        rows = np.flatnonzero(pts.view == i)
+        if len(rows) <= k:
+            continue
+        _, nb = cKDTree(pts.X[rows, :2]).query(pts.X[rows, :2], k=k + 1)
+        out[rows] = r[rows] - np.median(r[rows][nb[:, 1:]], axis=1)
+        scale[rows] = np.median(e[rows][nb[:, 1:]], axis=1) / float(np.sqrt(2 * np.log(2)))
+    return (out, scale) if with_scale else out
+
+
+def _drop_views(
+    fit: _Fit,
+    view_rms: np.ndarray,
+    opts: CalibrationOptions,
+    detrended_rms: np.ndarray | None = None,
+) -> bool:
+    """Drop active views whose RMS stands out (and, given ``detrended_rms``, whose residuals
+    a smooth field does not explain either: a close, image-filling view of a wide lens has
+    larger but smooth residuals and is the most informative one), that have too few
+    inliers left or too large a share of outliers — unless fewer than 3 views would remain:
+    then they are kept and listed in ``flagged_kept``. Returns whether views were dropped."""
     med = median(view_rms)
+    med_d = median(detrended_rms) if detrended_rms is not None else 0.0
     reasons = {}
     for i, vi in enumerate(fit.active):
         m_i = fit.masks[vi]
-        if view_rms[i] > max(opts.view_threshold_ratio * med, opts.view_threshold_floor_px):
+        rough = detrended_rms is None or detrended_rms[i] > max(
+            opts.view_threshold_ratio * med_d, opts.view_threshold_floor_px
+        )
+        if (
+            view_rms[i] > max(opts.view_threshold_ratio * med, opts.view_threshold_floor_px)
+            and rough
+        ):
             reasons[i] = (
                 f"view RMS {view_rms[i]:.3f} px > {opts.view_threshold_ratio:g} x median {med:.3f} px"
             )
@@ -1051,10 +1119,55 @@ def calibrate(
             break
         log.info("rejection round %d: %d corners, %d views rejected so far",
                  round_ + 1, len(fit.rejected_corners), len(fit.rejected_views))  # fmt: skip
+    k_eq, P_eq = fit.k.copy(), fit.poses[fit.active].copy()
     P = _final_fit(fit, opts, changed, max_kept_px)
     assert fit.prob is not None
     cov = _covariance(fit.prob, fit.k, P)
+    if opts.view_weights and fit.view_sigma is not None:
+        P, cov = _check_view_weights(fit, opts, cov, P, k_eq, P_eq)
     return _assemble(fit, P, cov, image_size, opts, camera_name, say)
+
+
+#: χ²₄ 99.9 %: the bound on how far the view weights may move (fx, fy, cx, cy), in units
+#: of the weighted fit's own covariance, before they are judged to fit model error.
+VIEW_WEIGHT_SHIFT_CHI2 = 18.47
+
+
+def _check_view_weights(
+    fit: _Fit,
+    opts: CalibrationOptions,
+    cov: _Covariance,
+    P: np.ndarray,
+    k_eq: np.ndarray,
+    P_eq: np.ndarray,
+) -> tuple[np.ndarray, _Covariance]:
+    """Per-view noise weights are right when the views differ in corner noise only. When
+    they move the focal lengths and principal point beyond the weighted fit's own
+    uncertainty, the views disagree systematically (a model short of the lens — wide
+    fisheye peripheries — or a bent board) and the weights would hand the answer to the
+    sharpest views: calibrate with equal weights instead, and say so."""
+    d = (fit.k - k_eq)[:4]
+    C = cov.cov_k[:4, :4]
+    try:
+        m2 = float(d @ np.linalg.solve(C, d))
+    except np.linalg.LinAlgError:
+        return P, cov
+    if not m2 > VIEW_WEIGHT_SHIFT_CHI2:
+        return P, cov
+    vs = fit.view_sigma
+    assert vs is not None
+    sig = np.sqrt(np.diag(C))
+    j = int(np.argmax(np.abs(d) / sig))
+    name = ("fx", "fy", "cx", "cy")[j]
+    fit.notes.append(
+        f"per-view noise weights (σ {vs.min():.2f}–{vs.max():.2f} px) moved {name} by "
+        f"{d[j]:+.2f} px ({abs(d[j]) / sig[j]:.1f}σ): the views disagree beyond their corner "
+        "noise (model error, not noise) — calibrated with equal weights, as OpenCV does"
+    )
+    fit.view_sigma = None
+    plain = dataclasses.replace(opts, huber_px=1e6)
+    fit.k, P, fit.prob, _ = _solve(fit.views, fit.view_masks, opts.model, plain, k_eq, P_eq)
+    return P, _covariance(fit.prob, fit.k, P)
 
 
 def _assemble(
@@ -1089,6 +1202,7 @@ def _assemble(
                           rms_px, n_points, k, std, fit.view_sigma)  # fmt: skip
     coverage = _coverage(image_points, image_size, opts)
     flagged = tuple(fit.flagged_kept.values())
+    scale = _validated_scale(cv, std)
     return IntrinsicsResult(
         camera=camera,
         rms_px=rms_px,
@@ -1106,10 +1220,32 @@ def _assemble(
         cross_validation=cv,
         model_check=mc,
         projection_uncertainty=_projection_uncertainty(camera, k, cov.cov_k, per_view),
-        warnings=_warnings(camera, coverage, per_view, fit.rejected_views, flagged, mc, cv, std, rms_px),
+        warnings=(*fit.notes, *_warnings(camera, coverage, per_view, fit.rejected_views, flagged, mc, cv, std, rms_px)),
         options=dataclasses.asdict(opts),
         residuals=CornerResiduals(cov.pts.view, cov.pts.point, cov.e2, image_points),
+        sigma_scale=scale,
     )  # fmt: skip
+
+
+#: (σ_jackknife / σ_formal)² above which the cross-validation says the formal σ is too
+#: small: χ²₄ 95 % / 4 (5 folds give the jackknife variance 4 degrees of freedom).
+CV_SCALE_SIGNIFICANT = 2.372
+
+
+def _validated_scale(cv: CrossValidation | None, std: dict[str, float]) -> float:
+    """How much larger than the formal σ the spread of the fold estimates of fx and fy is:
+    the grouped-jackknife σ = s · (k − 1) / √k (s: their std over k folds) over the formal
+    σ; 1 unless significant (real data carries systematic error the formal covariance does
+    not see; on data that is only noisy this is 1)."""
+    if cv is None or cv.folds < 3 or len(cv.fx_px) < 3:
+        return 1.0
+    k = len(cv.fx_px)
+    ratios = []
+    for s_cv, name in ((cv.fx_std_px, "fx"), (cv.fy_std_px, "fy")):
+        if np.isfinite(s_cv) and std.get(name, 0) > 0:
+            ratios.append(s_cv * (k - 1) / np.sqrt(k) / std[name])
+    r = max(ratios, default=1.0)
+    return float(r) if r * r > CV_SCALE_SIGNIFICANT else 1.0
 
 
 def _k3_start(
@@ -1172,11 +1308,18 @@ def _projection_uncertainty(
     def nanmax(a: np.ndarray) -> float:
         return float(np.max(a[np.isfinite(a)])) if np.any(np.isfinite(a)) else float("nan")
 
+    # the image corners; a lens wider than 180° sees them beyond 90° off axis, where no point
+    # at a depth exists: then the outermost border points that do
+    g2 = sig.reshape(len(vs_), len(us))
+    corners = nanmax(sig[[0, 8, -9, -1]])
+    if not np.isfinite(corners):
+        corners = nanmax(np.concatenate([g2[0], g2[-1], g2[:, 0], g2[:, -1]]))
+
     return ProjectionUncertainty(
         distance_m=d,
         centre_px=float(sig[len(sig) // 2]),
         max_px=nanmax(sig),
-        corners_px=nanmax(sig[[0, 8, -9, -1]]),
+        corners_px=corners,
         grid_px=sig.reshape(len(vs_), len(us)),
     )
 

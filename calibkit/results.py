@@ -447,7 +447,10 @@ class IntrinsicsResult(Record):
     ``params`` are ``param_names`` (fx fy cx cy px, then the distortion coefficients),
     ``covariance`` their covariance (px², unitless for distortion), ``std`` the 1σ of each.
     ``flagged_views_kept`` lists views the rejection would have dropped but kept because
-    fewer than 3 would have remained (a warning says so too).
+    fewer than 3 would have remained (a warning says so too). ``sigma_scale`` (≥ 1) is what
+    the cross-validation shows beyond the formal σ (grouped-jackknife σ of fx, fy over the
+    folds / formal σ, used when significant at 95 %); ``std_validated`` = ``std`` ×
+    ``sigma_scale``, the uncertainty to quote on real data.
     """
 
     camera: CameraModel
@@ -469,6 +472,12 @@ class IntrinsicsResult(Record):
     warnings: tuple[str, ...] = ()
     options: dict[str, Any] = dataclasses.field(default_factory=dict)
     residuals: CornerResiduals = dataclasses.field(default_factory=CornerResiduals.empty)
+    sigma_scale: float = 1.0
+
+    @property
+    def std_validated(self) -> dict[str, float]:
+        """1σ of each parameter scaled by what cross-validation shows (``sigma_scale``)."""
+        return {k: v * self.sigma_scale for k, v in self.std.items()}
 
     @property
     def tilts_deg(self) -> dict[str, float]:
@@ -485,6 +494,7 @@ class IntrinsicsResult(Record):
         d = super().to_dict()
         d["n_views"] = len(self.per_view)
         d["per_view_rms_px"] = {v.name: v.rms_px for v in self.per_view}
+        d["std_validated"] = self.std_validated
         return d
 
     def file_fields(self) -> dict[str, Any]:
@@ -503,6 +513,8 @@ class IntrinsicsResult(Record):
             "n_points": self.n_points,
             "per_view_rms_px": {v.name: v.rms_px for v in self.per_view},
             "std": dict(self.std),
+            "sigma_scale": self.sigma_scale,
+            "std_validated": self.std_validated,
             "rejected_views": [compact(v) for v in self.rejected_views],
             **(
                 {"flagged_views_kept": [compact(v) for v in self.flagged_views_kept]}

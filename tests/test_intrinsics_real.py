@@ -132,3 +132,34 @@ def test_charuco_views_calibrate(shared_datasets):
     assert abs(res.camera.cx - 317.70) < 3 * res.std["cx"]
     assert abs(res.camera.cy - 277.75) < 3 * res.std["cy"]
     assert any("only 4 views" in w for w in res.warnings)
+
+
+# ros_fisheye_mono/SOURCE.md: the ROS fisheye calibrator (reference_ost.yaml) and the PR's
+# cv2.fisheye.calibrate run (test_undistort.py): fx, fy, cx, cy.
+FISHEYE_REFS = ((290.05, 289.39, 399.94, 273.89), (290.0610, 289.1595, 399.7119, 274.1985))
+
+
+def test_fisheye_mono_within_1_percent_with_honest_sigma(shared_datasets):
+    """A ~185° fisheye, hand-held 8x6 board: the outer corners in the periphery carry the
+    distortion and are not outliers; the views disagree beyond their corner noise, so the
+    equal-weight fit is used and the validated σ covers the published values."""
+    files = sorted((shared_datasets / "ros_fisheye_mono" / "images").glob("*.png"))
+    assert len(files) == 24
+    spec = TargetSpec(type="checkerboard", name="fe", inner_corners=(8, 6), square_size_m=0.108)
+    det = detect_images(files, spec)
+    res = calibrate(det.views, det.image_size, options=CalibrationOptions(model="fisheye"))
+    assert len(res.rejected_corners) <= 5 and not res.rejected_views
+    assert res.sigma_scale > 1.0 and any("equal weights" in w for w in res.warnings)
+    assert not any("folds over" in w for w in res.warnings)  # a 182° lens is not a fold
+    v = res.std_validated
+    for ref in FISHEYE_REFS:
+        for k, r in zip(("fx", "fy", "cx", "cy"), ref, strict=True):
+            got = res.params[res.param_names.index(k)]
+            if k in ("fx", "fy"):
+                assert abs(got - r) / r < 0.01, (k, got, r)
+            else:
+                assert abs(got - r) < 3.0, (k, got, r)
+            assert abs(got - r) < 3 * v[k], (k, got, r, v[k])
+    from calibkit.camera import field_of_view_deg
+
+    assert 175 < field_of_view_deg(res.camera)[0] < 190

@@ -331,9 +331,18 @@ class CameraModel:
         out[~ok] = np.nan
         return out.reshape(shape)
 
-    def _undistort_fisheye(self, xyd: np.ndarray) -> np.ndarray:
+    def fisheye_angles(self, pixels: np.ndarray) -> np.ndarray:
+        """Fisheye only: the angle θ (rad) off the optical axis of each pixel's ray (n,),
+        also beyond 90° (a lens wider than 180°, where no pinhole coordinate exists); NaN
+        where the model has no unique inverse."""
+        xyd = self._normalized_from_pixels(np.asarray(pixels, float).reshape(-1, 2))
+        th, resid = self._fisheye_theta(np.hypot(xyd[:, 0], xyd[:, 1]))
+        return np.where(np.isfinite(resid) & (resid < 1e-10) & (th >= 0), th, np.nan)
+
+    def _fisheye_theta(self, thd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """θ from the distorted angle θ_d = θ (1 + k1 θ² + k2 θ⁴ + k3 θ⁶ + k4 θ⁸) by Newton,
+        and the residual |θ_d(θ) − θ_d|."""
         k1, k2, k3, k4 = self.dist
-        thd = np.hypot(xyd[:, 0], xyd[:, 1])
         th = thd.copy()
         for _ in range(_NEWTON_ITERS):
             th2 = th * th
@@ -345,6 +354,11 @@ class CameraModel:
                 break
         th2 = th * th
         resid = np.abs(th * (1 + th2 * (k1 + th2 * (k2 + th2 * (k3 + th2 * k4)))) - thd)
+        return th, resid
+
+    def _undistort_fisheye(self, xyd: np.ndarray) -> np.ndarray:
+        thd = np.hypot(xyd[:, 0], xyd[:, 1])
+        th, resid = self._fisheye_theta(thd)
         r = np.tan(th)
         small = thd < 1e-12
         scale = np.where(small, 1.0, r / np.where(small, 1.0, thd))
@@ -582,6 +596,8 @@ class CameraModel:
         from calibkit.fields import integer, number, numbers
 
         model_raw = str(d.get("model", "Brown Conrady")).strip().lower().replace("_", " ")
+        # pyrealsense2 writes its enum as str(rs.distortion.brown_conrady) = "distortion.brown_conrady"
+        model_raw = model_raw.removeprefix("distortion.").removeprefix("rs2 distortion ")
         coeffs = numbers(d.get("coeffs", [0.0] * 5), "coeffs", src, n=(4, 5))
         if model_raw in ("brown conrady", "none", "distortion none"):
             model, dist = "plumb_bob", coeffs[:5]
@@ -690,7 +706,15 @@ def camera_checks(camera: CameraModel) -> list[str]:
             f"of their radius (coefficients {', '.join(f'{v:.4g}' for v in camera.dist)}): far beyond real "
             "lenses; the distortion coefficients are probably mistyped or in another order"
         )
-    if np.any(~np.isfinite(und)):
+    if camera.model == "fisheye":
+        th = camera.fisheye_angles(corners)
+        if np.any(~np.isfinite(th)):
+            out.append(
+                "the fisheye distortion folds over inside the image (no unique ray at the image "
+                f"corners; θ_d(θ) stops increasing at {np.degrees(_fisheye_fold_rad(camera)):.1f}° off axis): "
+                "the distortion coefficients are probably over-fitted or mistyped"
+            )
+    elif np.any(~np.isfinite(und)):
         out.append(
             "the distortion model folds over inside the image (no unique inverse at the corners; "
             f"monotonic only up to normalised radius {camera.valid_radius_normalized:.3f}): "
@@ -699,12 +723,26 @@ def camera_checks(camera: CameraModel) -> list[str]:
     return out
 
 
+def _fisheye_fold_rad(camera: CameraModel) -> float:
+    """The off-axis angle (rad) where a fisheye's θ_d(θ) first stops increasing (π when it
+    never does below 180°)."""
+    k1, k2, k3, k4 = camera.dist[:4]
+    a = np.linspace(0.0, np.pi, 3601)
+    a2 = a * a
+    bad = np.nonzero(1 + a2 * (3 * k1 + a2 * (5 * k2 + a2 * (7 * k3 + a2 * 9 * k4))) <= 0)[0]
+    return float(a[bad[0]]) if bad.size else float(np.pi)
+
+
 def field_of_view_deg(camera: CameraModel) -> tuple[float, float]:
-    """Horizontal and vertical field of view in degrees, through the principal point."""
+    """Horizontal and vertical field of view in degrees, through the principal point
+    (fisheye: the sum of the off-axis angles of the two edges, also beyond 180°)."""
     w, h = camera.width, camera.height
     edges = np.array(
         [[0.0, camera.cy], [w - 1.0, camera.cy], [camera.cx, 0.0], [camera.cx, h - 1.0]]
     )
+    if camera.model == "fisheye":
+        th = np.degrees(camera.fisheye_angles(edges))
+        return float(th[0] + th[1]), float(th[2] + th[3])
     r = camera.rays(edges)
     hfov = np.degrees(np.arccos(np.clip(r[0] @ r[1], -1, 1)))
     vfov = np.degrees(np.arccos(np.clip(r[2] @ r[3], -1, 1)))

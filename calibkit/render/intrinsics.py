@@ -86,13 +86,19 @@ def intrinsics_document(
     rep.heading("Warnings")
     rep.bullets(result.warnings)
     rep.heading("Views")
-    rep.table(
-        ["view", "RMS px", "noise σ px/coord (weight 1/σ²)", "points", "method", "tilt deg"],
-        [
-            (v.name, v.rms_px, float("nan") if v.sigma_px is None else v.sigma_px, v.n_points, v.method, v.tilt_deg)
-            for v in result.per_view
-        ],
-    )  # fmt: skip
+    weighted = any(v.sigma_px is not None for v in result.per_view)
+    if weighted:
+        rep.table(
+            ["view", "RMS px", "noise σ px/coord (weight 1/σ²)", "points", "method", "tilt deg"],
+            [(v.name, v.rms_px, "–" if v.sigma_px is None else v.sigma_px, v.n_points, v.method, v.tilt_deg)
+             for v in result.per_view],
+        )  # fmt: skip
+    else:
+        rep.text("Every corner weighted alike (no per-view noise weights).")
+        rep.table(
+            ["view", "RMS px", "points", "method", "tilt deg"],
+            [(v.name, v.rms_px, v.n_points, v.method, v.tilt_deg) for v in result.per_view],
+        )
     rejected = [(f.name, f.reason) for f in detection.failures] + [
         (v.name, v.reason) for v in result.rejected_views
     ]

@@ -50,6 +50,13 @@ def intrinsics_lines(
         lines.append(
             f"  cross-validation: fx spread {cv.fx_std_px:.3f} px over {cv.folds} folds, held-out RMS {cv.heldout_rms_px:.4f} px"
         )
+    if res.sigma_scale > 1.0:
+        v = res.std_validated
+        lines.append(
+            f"  validated 1σ (formal × {res.sigma_scale:.2f}, from the cross-validation spread: the "
+            f"views disagree beyond their noise): fx ± {v['fx']:.3f}, fy ± {v['fy']:.3f}, "
+            f"cx ± {v['cx']:.3f}, cy ± {v['cy']:.3f} px"
+        )
     lines += [f"  image {f.name}: not used: {f.reason}" for f in det.failures]
     lines += [f"  view {v.name}: rejected: {v.reason}" for v in res.rejected_views]
     lines += [f"  view {v.name}: kept although flagged: {v.reason}" for v in res.flagged_views_kept]
