@@ -54,6 +54,10 @@ __all__ = [
 
 #: Tolerance on ``max |RᵀR − I|`` and ``|det R − 1|`` for rotations read from outside.
 ROTATION_ATOL = 1e-6
+#: Up to this deviation a rotation read from outside is what printed precision leaves (a
+#: matrix printed to 6 decimals deviates by ~1e-6): it is re-orthonormalised (SVD, the
+#: nearest rotation) with a warning; beyond it, refused.
+ROTATION_REPAIR_TOL = 1e-4
 #: A quaternion whose norm is off by more than this is an error, not a rounding issue.
 QUAT_NORM_ERROR = 1e-3
 #: Below this the norm is accepted silently; between the two it is renormalised with a warning.
@@ -100,7 +104,7 @@ def rotation_deviation(R: npt.ArrayLike) -> tuple[float, float]:
 
 
 def check_rotation(
-    R: npt.ArrayLike, *, source: str | None = None, atol: float = ROTATION_ATOL
+    R: npt.ArrayLike, *, source: str | None = None, atol: float = ROTATION_ATOL, repair: bool = True
 ) -> np.ndarray:
     """Validate rotation matrices read from outside.
 
@@ -112,11 +116,15 @@ def check_rotation(
         Where the matrix came from (file, row); used in the error message.
     atol : float
         Tolerance on ``max |RᵀR − I|`` and ``|det R − 1|``.
+    repair : bool
+        Beyond ``atol`` but within :data:`ROTATION_REPAIR_TOL` (printed precision),
+        re-orthonormalise to the nearest rotation with a
+        :class:`~calibkit.errors.CalibkitWarning` instead of refusing.
 
     Returns
     -------
     np.ndarray, shape (..., 3, 3)
-        The matrices as float arrays (unchanged).
+        The matrices as float arrays (unchanged unless repaired).
 
     Raises
     ------
@@ -138,15 +146,29 @@ def check_rotation(
             f"{where(source)}matrix is a reflection, not a rotation (det = {float(np.min(det)):.6g})"
         )
     if orth > atol or det_err > atol:
+        if repair and max(orth, det_err) <= ROTATION_REPAIR_TOL:
+            warnings.warn(
+                f"{where(source)}rotation matrix off orthonormal by {max(orth, det_err):.3g} (printed "
+                f"precision); re-orthonormalised to the nearest rotation",
+                CalibkitWarning,
+                stacklevel=2,
+            )
+            U, _, Vt = np.linalg.svd(a)
+            return U @ Vt
         raise InputError(
             f"{where(source)}rotation matrix is not orthonormal: max |RᵀR − I| = {orth:.3g}, "
-            f"|det − 1| = {det_err:.3g} (tolerance {atol:g})"
+            f"|det − 1| = {det_err:.3g} (tolerance {atol:g}"
+            + (
+                f"; up to {ROTATION_REPAIR_TOL:g} is re-orthonormalised as printed precision)"
+                if repair
+                else ")"
+            )
         )
     return a
 
 
 def check_transform(
-    T: npt.ArrayLike, *, source: str | None = None, atol: float = ROTATION_ATOL
+    T: npt.ArrayLike, *, source: str | None = None, atol: float = ROTATION_ATOL, repair: bool = True
 ) -> np.ndarray:
     """Validate rigid transforms read from outside.
 
@@ -184,9 +206,17 @@ def check_transform(
             f"(max deviation {dev:.3g})"
         )
     try:
-        check_rotation(a[..., :3, :3], source=None, atol=atol)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CalibkitWarning)
+            rot = a[..., :3, :3]
+            R = check_rotation(rot, source=None, atol=atol, repair=repair)
     except InputError as exc:
         raise InputError(f"{where(source)}transform is not rigid: {exc}") from None
+    for w in caught:
+        warnings.warn(f"{where(source)}{w.message}", CalibkitWarning, stacklevel=2)
+    if R is not rot:
+        a = a.copy()
+        a[..., :3, :3] = R
     return a
 
 

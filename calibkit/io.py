@@ -520,7 +520,7 @@ def read_poses_csv(
         M = table.floats(_MATRIX_COLS).reshape(n, 4, 4)
         scale = LENGTH_UNITS_M[unit or "m"]
         for k, line in enumerate(table.lines):
-            check_transform(M[k], source=f"{src}: line {line}")
+            M[k] = check_transform(M[k], source=f"{src}: line {line}")
         M[:, :3, 3] *= scale
         T = M
     elif {"qx", "qy", "qz", "qw"} <= set(header):

@@ -177,6 +177,7 @@ def _read_tum(p: Path, part: str | None, unit: str | None) -> PoseTable:
                 f"{p}: line {l1}: timestamp {v1[0]:.6f} {what} {v0[0]:.6f} (line {l0}); TUM "
                 "timestamps must increase"
             )
+    T[:, :3, 3] *= _unit_scale(unit, p)
     ids = tuple(f"{v[0]:.6f}" for _, v in rows)  # seconds, µs resolution
     return PoseTable(T, ids, source=str(p))
 
@@ -212,8 +213,9 @@ def _read_kitti(p: Path, part: str | None, unit: str | None) -> PoseTable:
         raise InputError(f"{p}: line {bad[0]}: KITTI poses have 12 numbers (3x4 [R | t] row-major)")
     T = np.tile(np.eye(4), (len(rows), 1, 1))
     T[:, :3, :] = np.array([v for _, v in rows]).reshape(-1, 3, 4)
-    for (ln, _), M in zip(rows, T, strict=True):
-        check_transform(M, source=f"{p}:{ln}")
+    for k, (ln, _) in enumerate(rows):
+        T[k] = check_transform(T[k], source=f"{p}:{ln}")
+    T[:, :3, 3] *= _unit_scale(unit, p)
     return PoseTable(T, tuple(str(i) for i in range(len(T))), source=str(p))
 
 
@@ -226,9 +228,13 @@ def _write_kitti(p: Path, table: PoseTable, options: dict[str, Any]) -> None:
 
 
 def _read_matrix4x4(p: Path, part: str | None, unit: str | None) -> PoseTable:
+    """16 numbers per line, or blocks of 4 lines of 4 numbers; optionally a first line
+    holding only the count of matrices, and an id as the first field of each 16-number line
+    (``id m00 … m33``, ids that are not numbers) or before each block (a line of one
+    token)."""
     from calibkit.geometry import check_transform
 
-    rows = _numeric_lines(p)
+    rows, ids = _matrix_lines(p)
     if all(len(v) == 16 for _, v in rows):
         M = np.array([v for _, v in rows]).reshape(-1, 4, 4)
         lines = [ln for ln, _ in rows]
@@ -239,13 +245,79 @@ def _read_matrix4x4(p: Path, part: str | None, unit: str | None) -> PoseTable:
         raise InputError(
             f"{p}: 4x4 matrices are 16 numbers per line or blocks of 4 lines of 4 numbers (line counts do not fit)"
         )
-    for ln, Mi in zip(lines, M, strict=True):
+    if ids is not None and len(ids) != len(M):
+        raise InputError(f"{p}: {len(ids)} ids for {len(M)} matrices")
+    for k, (ln, Mi) in enumerate(zip(lines, M, strict=True)):
         if not np.allclose(Mi[3], [0, 0, 0, 1], atol=1e-9):
             raise InputError(
                 f"{p}: matrix at line {ln}: last row is {Mi[3].tolist()}, not [0, 0, 0, 1]"
             )
-        check_transform(Mi, source=f"{p}:{ln}")
-    return PoseTable(M, tuple(str(i) for i in range(len(M))), source=str(p))
+        M[k] = check_transform(Mi, source=f"{p}:{ln}")
+    M[:, :3, 3] *= _unit_scale(unit, p)
+    names = ids if ids is not None else tuple(str(i) for i in range(len(M)))
+    return PoseTable(M, names, source=str(p))
+
+
+def _unit_scale(unit: str | None, p: Path) -> float:
+    """Metres per unit of a text pose file's translations (``--unit``; default m)."""
+    from calibkit.io import LENGTH_UNITS_M
+
+    if unit is None:
+        return 1.0
+    if unit not in LENGTH_UNITS_M:
+        raise InputError(f"{p}: unknown unit {unit!r}; use one of {', '.join(LENGTH_UNITS_M)}")
+    return float(LENGTH_UNITS_M[unit])
+
+
+def _matrix_lines(p: Path) -> tuple[list[tuple[int, list[float]]], tuple[str, ...] | None]:
+    """The numeric lines of a 4x4 matrix file and the ids, if it has them: a leading count
+    line (one integer equal to the number of matrices that follow) is dropped; a
+    non-numeric first token on a 16-number line, or a line of one non-numeric token before
+    each 4-line block, is that matrix's id."""
+    from calibkit.paths import read_text
+
+    text = read_text(p, what="pose file")
+    rows: list[tuple[int, list[float]]] = []
+    ids: list[str] = []
+    pending: str | None = None
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        tok = line.split("#", 1)[0].replace(",", " ").split()
+        if not tok:
+            continue
+        head = tok[0]
+        try:
+            float(head)
+            numeric_head = True
+        except ValueError:
+            numeric_head = False
+        if not numeric_head and len(tok) in (1, 17):
+            if len(tok) == 1:
+                pending = head
+                continue
+            ids.append(head)
+            tok = tok[1:]
+        elif pending is not None:
+            ids.append(pending)
+            pending = None
+        try:
+            rows.append((lineno, [float(v) for v in tok]))
+        except ValueError:
+            raise InputError(
+                f"{p}: line {lineno}: not all numbers: {line.strip()[:60]!r}"
+            ) from None
+    if not rows:
+        raise InputError(f"{p}: no poses (empty file)")
+    # a count header: one integer that equals the number of matrices in the rest
+    first = rows[0][1]
+    if len(first) == 1 and float(first[0]).is_integer():
+        rest = rows[1:]
+        n16 = len(rest) if all(len(v) == 16 for _, v in rest) else len(rest) / 4
+        if int(first[0]) != n16:
+            raise InputError(
+                f"{p}: line {rows[0][0]}: the count line says {int(first[0])} matrices, the file holds {n16:g}"
+            )
+        rows = rest
+    return rows, (tuple(ids) if ids else None)
 
 
 def _write_matrix4x4(p: Path, table: PoseTable, options: dict[str, Any]) -> None:
@@ -318,9 +390,9 @@ def _read_moveit(p: Path, part: str | None, unit: str | None) -> PoseTable:
         raise InputError(
             f"{p}: a MoveIt sample file holds two pose sets; choose --part robot (T_base_ee) or --part target (T_cam_target)"
         )
-    T = arr[:, 0 if part == "robot" else 1]
+    T = arr[:, 0 if part == "robot" else 1].copy()
     for k, M in enumerate(T):
-        check_transform(M, source=f"{p}, sample {k}")
+        T[k] = check_transform(M, source=f"{p}, sample {k}")
     name = "T_base_ee" if part == "robot" else "T_cam_target"
     return PoseTable(T, tuple(f"{k:02d}" for k in range(len(T))), name, source=str(p))
 

@@ -106,8 +106,10 @@ def convert_file(
     camera_name: str | None = None,
     part: str | None = None,
     provenance: dict[str, Any] | None = None,
+    rostopic: str | None = None,
 ) -> Conversion:
     """Convert a camera file or a pose file between formats (``calibkit convert``).
+    ``rostopic``: the image topic a Kalibr camchain names (default ``/cam0/image_raw``).
 
     ``from_`` / ``to`` name formats of either family (default: detected from suffix and
     content); ``to`` may also be a pose-CSV form (``quat``, ``matrix``, ``euler``).
@@ -149,7 +151,10 @@ def convert_file(
     from calibkit.camera import detect_camera_format, load_camera_document, save_camera
 
     camera, _ = load_camera_document(s, fmt=from_, camera_name=camera_name)
-    written = save_camera(d, camera, fmt=to, extra=provenance)
+    extra = dict(provenance or {})
+    if rostopic is not None:
+        extra["rostopic"] = rostopic
+    written = save_camera(d, camera, fmt=to, extra=extra)
     return Conversion(
         str(s), str(d), "camera", from_ or detect_camera_format(s), written, 1,
         f"{camera.model} camera {camera.width}x{camera.height}",

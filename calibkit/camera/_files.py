@@ -191,7 +191,12 @@ def save_camera(
         if not found:
             raise _suffix_error(p)
         f = found[0]
-    f.write(p, camera, dict(extra or {}))
+    ex = dict(extra or {})
+    if "rostopic" in ex and f.name != "kalibr":
+        raise InputError(
+            f"{p}: a rostopic is written only into a Kalibr camchain (--to kalibr), not {f.name}"
+        )
+    f.write(p, camera, ex)
     return f.name
 
 
@@ -210,7 +215,43 @@ def _camera_doc(doc: Any, src: str) -> tuple[CameraModel, dict[str, Any]]:
     ):
         inner = doc["camera"]
     model = CameraModel.from_dict(inner, source=src)
+    _warn_fisheye_as_plumb_bob(model, inner, src)
     return model, dict(doc) if isinstance(doc, Mapping) else {}
+
+
+def _warn_fisheye_as_plumb_bob(model: CameraModel, inner: Any, src: str) -> None:
+    """The ROS fisheye calibrator writes its 4 Kannala–Brandt coefficients under
+    ``distortion_model: plumb_bob``: read as plumb_bob (k1 k2 p1 p2) such a camera folds
+    over inside its own image. Say so loudly (the numbers would be silently wrong)."""
+    import warnings
+
+    from calibkit.errors import CalibkitWarning
+
+    if model.model != "plumb_bob" or not isinstance(inner, Mapping):
+        return
+    raw = inner.get("distortion_coefficients", inner.get("D"))
+    data = raw.get("data") if isinstance(raw, Mapping) else raw
+    if not isinstance(data, (list, tuple)) or len(data) != 4:
+        return
+    w, h = model.width, model.height
+    corners = np.array([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1]], dtype=float)
+    und = model.undistort_normalized(model._normalized_from_pixels(corners))
+    if np.all(np.isfinite(und)):
+        return
+    as_fisheye = CameraModel(
+        K=model.K, dist=np.asarray(data, float), model="fisheye", width=w, height=h
+    )
+    th = as_fisheye.fisheye_angles(corners)
+    if np.all(np.isfinite(th)):
+        warnings.warn(
+            f"{src}: 4 distortion coefficients labelled plumb_bob, and read as plumb_bob (k1 k2 p1 p2) "
+            "the camera folds over inside its own image; read as Kannala–Brandt they are a "
+            f"{np.degrees(th.max()):.0f}°-off-axis fisheye: this looks like the ROS fisheye "
+            "calibrator's output (it labels its fisheye coefficients plumb_bob) — if so, set "
+            "distortion_model: equidistant",
+            CalibkitWarning,
+            stacklevel=2,
+        )
 
 
 def _read_ros(probe: Probe, camera_name: str | None) -> tuple[CameraModel, dict[str, Any]]:
@@ -411,8 +452,12 @@ def camera_from_kalibr(
         raise InputError(f"{where}: {exc}") from None
 
 
-def camera_to_kalibr(cam: CameraModel, *, name: str = "cam0") -> dict[str, Any]:
-    """Kalibr camchain mapping for one camera; refuses what Kalibr's models cannot hold."""
+def camera_to_kalibr(
+    cam: CameraModel, *, name: str = "cam0", rostopic: str | None = None
+) -> dict[str, Any]:
+    """Kalibr camchain mapping for one camera; refuses what Kalibr's models cannot hold.
+    ``rostopic`` (default ``/<name>/image_raw``) is required by kalibr_calibrate_imu_camera
+    and Kalibr's camchain validator."""
     if cam.model == "rational":
         raise InputError(
             "Kalibr has no 8-coefficient rational model: refit with plumb_bob (radtan) to export"
@@ -431,6 +476,7 @@ def camera_to_kalibr(cam: CameraModel, *, name: str = "cam0") -> dict[str, Any]:
             "distortion_model": _KALIBR_DIST[cam.model],
             "distortion_coeffs": [float(v) for v in d],
             "resolution": [cam.width, cam.height],
+            "rostopic": rostopic if rostopic is not None else f"/{name}/image_raw",
         }
     }
 
@@ -452,9 +498,9 @@ def _write_kalibr(path: Path, camera: CameraModel, extra: dict[str, Any]) -> Non
     # (a camera called "camera", or a hostile name) is not a camera to it.
     name = camera.name if re.fullmatch(r"cam[0-9]+", camera.name) else "cam0"
     note = provenance_note(extra)
-    _write_text(
-        path, (f"# {note}\n" if note else "") + dump_yaml(camera_to_kalibr(camera, name=name))
-    )
+    topic = extra.get("rostopic")
+    doc = camera_to_kalibr(camera, name=name, rostopic=str(topic) if topic else None)
+    _write_text(path, (f"# {note}\n" if note else "") + dump_yaml(doc))
 
 
 # --------------------------------------------------------------------------- mrcal .cameramodel

@@ -18,6 +18,7 @@ Examples:
   calibkit convert rs.json camera.yaml                    # RealSense intrinsics -> ROS
   calibkit convert camchain.yaml cam1.yaml --camera-name cam1   # Kalibr -> ROS
   calibkit convert camera.yaml camera.cameramodel         # ROS -> mrcal
+  calibkit convert camera.yaml camchain.yaml --to kalibr --rostopic /cam0/image_raw
   calibkit convert poses.csv poses_T.csv --to matrix      # quaternion -> 4x4 rows
   calibkit convert poses.csv rpy.csv --to euler --euler-seq ZYX --angle-unit deg
   calibkit convert poses_mm.csv poses.csv --unit mm       # unlabelled x,y,z in mm
@@ -67,6 +68,12 @@ Examples:
     help="Which camera of a multi-camera file (Kalibr camchain: cam0, cam1, ...; ViSP: <name>).",
 )
 @click.option(
+    "--rostopic",
+    metavar="TOPIC",
+    help="Image topic a Kalibr camchain names (kalibr_calibrate_imu_camera needs it)  "
+    "[default: /cam0/image_raw].",
+)
+@click.option(
     "--part",
     help="Which pose set of a paired file: robot | target (MoveIt pose_samples.json), T1 | T2 (CamOdoCal).",
 )
@@ -81,6 +88,7 @@ def convert(
     angle_unit: str,
     unit: str | None,
     camera_name: str | None,
+    rostopic: str | None,
     part: str | None,
 ) -> None:
     """Convert SRC to DST.
@@ -98,5 +106,6 @@ def convert(
     result = convert_file(
         src, dst, from_=from_, to=to, euler_seq=euler_seq, degrees=angle_unit == "deg",
         unit=unit, camera_name=camera_name, part=part, provenance=obj.provenance([src]),
+        rostopic=rostopic,
     )  # fmt: skip
     obj.info(result.summary)
