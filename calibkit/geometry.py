@@ -117,9 +117,9 @@ def check_rotation(
     atol : float
         Tolerance on ``max |RᵀR − I|`` and ``|det R − 1|``.
     repair : bool
-        Beyond ``atol`` but within :data:`ROTATION_REPAIR_TOL` (printed precision),
-        re-orthonormalise to the nearest rotation with a
-        :class:`~calibkit.errors.CalibkitWarning` instead of refusing.
+        Re-orthonormalise to the nearest rotation (SVD): silently below ``atol``, with a
+        :class:`~calibkit.errors.CalibkitWarning` up to :data:`ROTATION_REPAIR_TOL`
+        (printed precision) instead of refusing.
 
     Returns
     -------
@@ -145,6 +145,11 @@ def check_rotation(
         raise InputError(
             f"{where(source)}matrix is a reflection, not a rotation (det = {float(np.min(det)):.6g})"
         )
+    if repair and 1e-10 < max(orth, det_err) <= atol:
+        # what printing to ~7 digits leaves: the nearest rotation, silently (as unit
+        # quaternions are renormalised), so every later product stays a rotation
+        U, _, Vt = np.linalg.svd(a)
+        return U @ Vt
     if orth > atol or det_err > atol:
         if repair and max(orth, det_err) <= ROTATION_REPAIR_TOL:
             warnings.warn(

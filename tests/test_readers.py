@@ -1,0 +1,140 @@
+"""Files people have (issue 19): what printed precision, headers, units, enum strings and
+other tools' conventions do to calibkit's readers and writers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from conftest import assert_one_line_error, run_cli
+from scipy.spatial.transform import Rotation
+
+from calibkit.camera import CameraModel, load_camera, save_camera
+from calibkit.pose_io import read_pose_file
+
+
+def _poses(n: int = 4, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = Rotation.random(n, random_state=seed).as_matrix()
+    T[:, :3, 3] = rng.uniform(-0.8, 0.8, (n, 3))
+    return T
+
+
+def test_matrix4x4_six_decimals_count_header_ids_and_unit(tmp_path: Path) -> None:
+    T = _poses()
+    p = tmp_path / "m.txt"
+    with open(p, "w") as fh:
+        fh.write(f"{len(T)}\n")
+        for i, M in enumerate(T):
+            Mm = M.copy()
+            Mm[:3, 3] *= 1000  # millimetres
+            fh.write(f"img{i:03d} " + " ".join(f"{v:.6f}" for v in Mm.ravel()) + "\n")
+    tab = read_pose_file(p, "matrix4x4", unit="mm")
+    assert tab.ids == tuple(f"img{i:03d}" for i in range(len(T)))
+    assert np.allclose(tab.T[:, :3, 3], T[:, :3, 3], atol=1e-8)
+    assert np.allclose(tab.T[:, :3, :3], T[:, :3, :3], atol=2e-6)
+    R = tab.T[:, :3, :3]
+    assert np.allclose(np.einsum("nji,njk->nik", R, R), np.eye(3), atol=1e-12)
+    code, _, err = run_cli(
+        "convert", str(p), str(tmp_path / "m.csv"), "--from", "matrix4x4", "--unit", "mm"
+    )
+    assert code == 0, err
+    body = (tmp_path / "m.csv").read_text().splitlines()
+    assert body[0].startswith("id,x_m") and body[1].startswith("img000,")
+    assert abs(float(body[1].split(",")[1]) - T[0, 0, 3]) < 1e-8
+
+
+def test_rotation_precision_repaired_with_a_warning_and_typos_refused(tmp_path: Path) -> None:
+    T = _poses(2)
+    p = tmp_path / "m4.txt"
+    with open(p, "w") as fh:
+        for M in T:
+            for row in M:
+                fh.write(" ".join(f"{v:.4f}" for v in row) + "\n")
+    code, _, err = run_cli("convert", str(p), str(tmp_path / "o.csv"), "--from", "matrix4x4")
+    assert code == 0 and "re-orthonormalised" in err, err
+    bad = p.read_text().splitlines()
+    bad[0] = "0.5 0.5 0.5 0"
+    p.write_text("\n".join(bad) + "\n")
+    code, _, err = run_cli("convert", str(p), str(tmp_path / "o2.csv"), "--from", "matrix4x4")
+    assert_one_line_error(code, err, "not orthonormal", "re-orthonormalised as printed precision")
+    # a count line that disagrees with the file
+    p2 = tmp_path / "c.txt"
+    p2.write_text("3\n" + " ".join(f"{v:.9f}" for v in T[0].ravel()) + "\n")
+    code, _, err = run_cli("convert", str(p2), str(tmp_path / "o3.csv"), "--from", "matrix4x4")
+    assert_one_line_error(code, err, "count line says 3")
+
+
+@pytest.mark.parametrize("fmt", ["tum", "kitti"])
+def test_text_pose_formats_take_the_unit(tmp_path: Path, fmt: str) -> None:
+    T = _poses(3)
+    p = tmp_path / f"p.{fmt}.txt"
+    q = Rotation.from_matrix(T[:, :3, :3]).as_quat()
+    with open(p, "w") as fh:
+        for i, M in enumerate(T):
+            t = 1000 * M[:3, 3]
+            if fmt == "tum":
+                fh.write(f"{i + 0.5} " + " ".join(f"{v:.12g}" for v in (*t, *q[i])) + "\n")
+            else:
+                A = M[:3].copy()
+                A[:, 3] = t
+                fh.write(" ".join(f"{v:.12e}" for v in A.ravel()) + "\n")
+    tab = read_pose_file(p, fmt, unit="mm")
+    assert np.allclose(tab.T[:, :3, 3], T[:, :3, 3], atol=1e-9)
+
+
+def test_realsense_enum_string_and_fisheye_labelled_plumb_bob(tmp_path: Path) -> None:
+    p = tmp_path / "rs.json"
+    p.write_text('{"width": 640, "height": 480, "fx": 600, "fy": 601, "ppx": 320, "ppy": 240, '
+                 '"model": "distortion.brown_conrady", "coeffs": [0.1, -0.2, 0.001, 0.002, 0.03]}')  # fmt: skip
+    cam = load_camera(p)
+    assert cam.model == "plumb_bob" and np.allclose(cam.dist, [0.1, -0.2, 0.001, 0.002, 0.03])
+    # the ROS fisheye calibrator's file: 4 Kannala-Brandt coefficients under plumb_bob
+    doc = {
+        "image_width": 800, "image_height": 503, "camera_name": "fe",
+        "camera_matrix": {"rows": 3, "cols": 3, "data": [290.05, 0, 399.94, 0, 289.39, 273.89, 0, 0, 1]},
+        "distortion_model": "plumb_bob",
+        "distortion_coefficients": {"rows": 1, "cols": 4, "data": [-0.030464, -0.019695, 0.002098, 0.00103]},
+    }  # fmt: skip
+    f = tmp_path / "ost.yaml"
+    f.write_text(yaml.safe_dump(doc))
+    _, _, err = run_cli("inspect", str(f))
+    assert "looks like the ROS fisheye calibrator" in err and "equidistant" in err, err
+    # a genuine 4-coefficient plumb_bob (k3 = 0 left out) of a normal lens: no such warning
+    doc["camera_matrix"]["data"] = [600.0, 0, 400, 0, 600, 250, 0, 0, 1]
+    doc["distortion_coefficients"]["data"] = [-0.1, 0.05, 0.001, 0.0]
+    f.write_text(yaml.safe_dump(doc))
+    _, _, err = run_cli("inspect", str(f))
+    assert "fisheye calibrator" not in err
+
+
+def test_kalibr_camchain_key_and_rostopic(tmp_path: Path) -> None:
+    cam = CameraModel(K=np.array([[500.0, 0, 320], [0, 500, 240], [0, 0, 1]]),
+                      dist=np.array([-0.1, 0.02, 0.0, 0.0, 0.0]), model="plumb_bob",
+                      width=640, height=480, name="camera")  # fmt: skip
+    src = tmp_path / "cam.yaml"
+    save_camera(src, cam)
+    code, _, err = run_cli("convert", str(src), str(tmp_path / "chain.yaml"), "--to", "kalibr")
+    assert code == 0, err
+    d = yaml.safe_load((tmp_path / "chain.yaml").read_text())
+    assert list(d) == ["cam0"] and d["cam0"]["rostopic"] == "/cam0/image_raw"
+    assert {
+        "camera_model",
+        "intrinsics",
+        "distortion_model",
+        "distortion_coeffs",
+        "resolution",
+    } <= set(d["cam0"])
+    code, _, err = run_cli("convert", str(src), str(tmp_path / "chain2.yaml"), "--to", "kalibr",
+                           "--rostopic", "/left/image_raw")  # fmt: skip
+    assert (
+        code == 0
+        and yaml.safe_load((tmp_path / "chain2.yaml").read_text())["cam0"]["rostopic"]
+        == "/left/image_raw"
+    )
+    code, _, err = run_cli("convert", str(src), str(tmp_path / "ros.yaml"), "--rostopic", "/x")
+    assert_one_line_error(code, err, "rostopic", "Kalibr")
+    assert not (tmp_path / "ros.yaml").exists()
