@@ -692,6 +692,112 @@ def _small(p: np.ndarray) -> np.ndarray:
     return transform_from_rotvec(p[..., :3], p[..., 3:6])
 
 
+class _Azb:
+    """The joint X, Z errors-in-variables problem of :func:`_refine_azb`, solved by
+    Levenberg–Marquardt on its arrowhead structure: 12 global unknowns (X, Z as small
+    motions of X0, Z0) and 6 per station (the robot pose correction D_i), each station's
+    residuals depending on the globals and its own D_i only. The station blocks are
+    eliminated (Schur complement), so a step costs O(n) and a Jacobian 36 vectorised
+    residual evaluations (central differences, per-block)."""
+
+    def __init__(
+        self, setup: str, T_base_ee: np.ndarray, N: np.ndarray, X0: np.ndarray, Z0: np.ndarray
+    ):
+        self.setup, self.T, self.N, self.X0, self.Z0 = setup, T_base_ee, N, X0, Z0
+        self.n = len(N)
+
+    def XZ(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.X0 @ _small(g[0:6]), self.Z0 @ _small(g[6:12])
+
+    def camera(self, g: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Camera residuals (n, 6): rotation vector (rad) and translation (m) of the
+        measured board pose against the one predicted through the chain."""
+        X, Z = self.XZ(g)
+        M = _robot_M(self.setup, self.T @ _small(d))
+        E = invert_transform(invert_transform(X) @ invert_transform(M) @ Z) @ self.N
+        return np.concatenate([rotvec_from_matrix(E[:, :3, :3]), E[:, :3, 3]], axis=1)
+
+    def jacobian(self, g: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """d camera / d globals (n, 6, 12) and d camera / d own D_i (n, 6, 6)."""
+        h = 1e-7
+        Jg = np.empty((self.n, 6, 12))
+        Jd = np.empty((self.n, 6, 6))
+        for k in range(12):
+            e = np.zeros(12)
+            e[k] = h
+            Jg[:, :, k] = (self.camera(g + e, d) - self.camera(g - e, d)) / (2 * h)
+        for k in range(6):
+            e = np.zeros(6)
+            e[k] = h
+            Jd[:, :, k] = (self.camera(g, d + e) - self.camera(g, d - e)) / (2 * h)
+        return Jg, Jd
+
+    def normal(
+        self, g: np.ndarray, d: np.ndarray, sig: np.ndarray
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Cost and the normal-equation blocks at (g, d): A (n,6,12), B (n,6,6) the
+        weighted Jacobians, e (n,6) the weighted camera residuals, Hdd (n,6,6), bd (n,6)."""
+        wc = np.repeat([1 / sig[2], 1 / sig[3]], 3)
+        wd = np.repeat([1 / sig[0], 1 / sig[1]], 3)
+        Jg, Jd = self.jacobian(g, d)
+        e = self.camera(g, d) * wc
+        A, B = Jg * wc[None, :, None], Jd * wc[None, :, None]
+        Hdd = np.einsum("nki,nkj->nij", B, B) + np.diag(wd**2)[None]
+        bd = np.einsum("nki,nk->ni", B, e) + d * wd**2
+        cost = float(np.sum(e**2) + np.sum((d * wd) ** 2))
+        return cost, A, B, e, Hdd, bd, wd
+
+    def cost(self, g: np.ndarray, d: np.ndarray, sig: np.ndarray) -> float:
+        wc = np.repeat([1 / sig[2], 1 / sig[3]], 3)
+        wd = np.repeat([1 / sig[0], 1 / sig[1]], 3)
+        return float(np.sum((self.camera(g, d) * wc) ** 2) + np.sum((d * wd) ** 2))
+
+    def schur(
+        self, A: np.ndarray, B: np.ndarray, e: np.ndarray, Hdd: np.ndarray, bd: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per-station reduced information s_i (n,12,12) and gradient c_i (n,12), their
+        sums S and c, H_gd (n,12,6) and Hdd⁻¹."""
+        Hgd = np.einsum("nki,nkj->nij", A, B)
+        Hi = np.linalg.inv(Hdd)
+        s_i = np.einsum("nki,nkj->nij", A, A) - Hgd @ Hi @ Hgd.transpose(0, 2, 1)
+        c_i = np.einsum("nki,nk->ni", A, e) - np.einsum("nij,njk,nk->ni", Hgd, Hi, bd)
+        return s_i, c_i, s_i.sum(axis=0), c_i.sum(axis=0), Hgd, Hi
+
+    def solve(
+        self, g: np.ndarray, d: np.ndarray, sig: np.ndarray, *, max_iter: int = 30
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Levenberg–Marquardt from (g, d) at fixed noise levels ``sig``."""
+        lam = 1e-6
+        cost, A, B, e, Hdd, bd, _ = self.normal(g, d, sig)
+        for _ in range(max_iter):
+            _, _, S, c, Hgd, _ = self.schur(A, B, e, Hdd, bd)
+            while True:
+                Dg = np.diag(np.diag(S)) * lam
+                Ddd = Hdd + lam * np.einsum("nii->ni", Hdd)[:, :, None] * np.eye(6)[None]
+                Hi = np.linalg.inv(Ddd)
+                Sl = S + Dg + np.einsum("nij,njk,nlk->il", Hgd, np.linalg.inv(Hdd) - Hi, Hgd)
+                cl = c + np.einsum("nij,njk,nk->i", Hgd, np.linalg.inv(Hdd) - Hi, bd)
+                try:
+                    dg = -np.linalg.solve(Sl, cl)
+                except np.linalg.LinAlgError:
+                    lam *= 10
+                    continue
+                dd = -np.einsum("nij,nj->ni", Hi, bd + np.einsum("nji,j->ni", Hgd, dg))
+                new = self.cost(g + dg, d + dd, sig)
+                if new <= cost or lam > 1e8:
+                    break
+                lam *= 10
+            if new > cost:
+                break
+            g, d = g + dg, d + dd
+            gain = cost - new
+            cost, A, B, e, Hdd, bd, _ = self.normal(g, d, sig)
+            lam = max(lam / 10, 1e-9)
+            if gain <= 1e-12 * max(cost, 1e-300):
+                break
+        return g, d
+
+
 def _refine_azb(
     setup: str,
     T_base_ee: np.ndarray,
@@ -710,11 +816,9 @@ def _refine_azb(
     themselves (robot-noise prior σ_robot). The four noise levels (rotation and
     translation of each) are re-estimated from the residuals by variance-component
     estimation (residual sum of squares over the group's redundancy) until they settle,
-    so neither source has to be known in advance.
+    so neither source has to be known in advance. ``info`` also holds what the
+    leave-one-out needs (``_azb``: the problem, its solution and noise levels).
     """
-    from scipy.optimize import least_squares
-    from scipy.sparse import lil_matrix
-
     n = len(N)
     # robot rot, robot trans, camera rot, camera trans (rad, m)
     sig = (
@@ -722,84 +826,48 @@ def _refine_azb(
         if sig0 is None
         else np.asarray(sig0, float)
     )
-
-    def unpack(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        X = X0 @ _small(p[0:6])
-        Z = Z0 @ _small(p[6:12])
-        return X, Z, p[12:].reshape(n, 6)
-
-    def raw(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        X, Z, d = unpack(p)
-        M = _robot_M(setup, T_base_ee @ _small(d))
-        N_pred = invert_transform(X) @ invert_transform(M) @ Z
-        E = invert_transform(N_pred) @ N
-        return np.concatenate([rotvec_from_matrix(E[:, :3, :3]), E[:, :3, 3]], axis=1), d
-
-    def res(p: np.ndarray, s: np.ndarray) -> np.ndarray:
-        ec, d = raw(p)
-        return np.concatenate(
-            [
-                (ec[:, :3] / s[2]).ravel(),
-                (ec[:, 3:] / s[3]).ravel(),
-                (d[:, :3] / s[0]).ravel(),
-                (d[:, 3:] / s[1]).ravel(),
-            ]
-        )
-
-    # Sparsity: camera residuals of station i depend on X, Z and D_i; priors on D_i only.
-    S = lil_matrix((12 * n, 12 + 6 * n), dtype=int)
-    for i in range(n):
-        for rows in (slice(3 * i, 3 * i + 3), slice(3 * n + 3 * i, 3 * n + 3 * i + 3)):
-            S[rows, 0:12] = 1
-            S[rows, 12 + 6 * i : 18 + 6 * i] = 1
-        S[6 * n + 3 * i : 6 * n + 3 * i + 3, 12 + 6 * i : 15 + 6 * i] = 1
-        S[9 * n + 3 * i : 9 * n + 3 * i + 3, 15 + 6 * i : 18 + 6 * i] = 1
-    p = np.zeros(12 + 6 * n)
-    sol = None
-    groups = [
-        slice(6 * n, 9 * n),
-        slice(9 * n, 12 * n),
-        slice(0, 3 * n),
-        slice(3 * n, 6 * n),
-    ]  # same order as sig
+    prob = _Azb(setup, T_base_ee, N, X0, Z0)
+    g, d = np.zeros(12), np.zeros((n, 6))
+    floor = np.array([np.radians(1e-5), 1e-7, np.radians(1e-5), 1e-7])
     for _ in range(max_rounds):
-        sol = least_squares(
-            res,
-            p,
-            jac_sparsity=S,
-            args=(sig,),
-            method="trf",
-            x_scale="jac",
-            xtol=1e-10,
-            ftol=1e-10,
-            gtol=1e-10,
-        )
-        p = sol.x
-        J = sol.jac.toarray()
-        r = sol.fun
-        # Redundancy of each residual group: Σ (1 − h_ii), h = diag(J (JᵀJ)⁻¹ Jᵀ).
+        g, d = prob.solve(g, d, sig)
+        _, A, B, e, Hdd, bd, wd = prob.normal(g, d, sig)
+        _, _, S, _, Hgd, Hi = prob.schur(A, B, e, Hdd, bd)
         try:
-            h = np.einsum("ij,jk,ik->i", J, np.linalg.pinv(J.T @ J), J)
+            Cgg = np.linalg.inv(S)
         except np.linalg.LinAlgError:
             break
+        # Redundancy of each residual group: Σ (1 − h_jj), h = diag(J C Jᵀ) per station block.
+        Cgi = -Cgg @ Hgd @ Hi  # (n, 12, 6)
+        Cii = Hi + Hi @ Hgd.transpose(0, 2, 1) @ Cgg @ Hgd @ Hi
+        h_cam = (
+            np.einsum("nki,ij,nkj->nk", A, Cgg, A)
+            + 2 * np.einsum("nki,nij,nkj->nk", A, Cgi, B)
+            + np.einsum("nki,nij,nkj->nk", B, Cii, B)
+        )
+        h_rob = np.einsum("nkk->nk", Cii) * wd[None] ** 2
+        r_cam, r_rob = e, d * wd
         new = sig.copy()
-        for k, g in enumerate(groups):
-            red = float(np.sum(1 - h[g]))
+        for k, (r, h, cols) in enumerate(
+            ((r_rob, h_rob, slice(0, 3)), (r_rob, h_rob, slice(3, 6)),
+             (r_cam, h_cam, slice(0, 3)), (r_cam, h_cam, slice(3, 6)))
+        ):  # fmt: skip
+            red = float(np.sum(1 - h[:, cols]))
             if red > 0.5:
-                new[k] = sig[k] * np.sqrt(float(np.sum(r[g] ** 2)) / red)
-        floor = np.array([np.radians(1e-5), 1e-7, np.radians(1e-5), 1e-7])
+                new[k] = sig[k] * np.sqrt(float(np.sum(r[:, cols] ** 2)) / red)
         new = np.maximum(new, floor)
         done = np.all(np.abs(new / sig - 1) < 0.05)
         sig = new
         if done:
             break
-    assert sol is not None
-    X, Z, _ = unpack(p)
-    J = sol.jac.toarray()
+    g, d = prob.solve(g, d, sig)
+    _, A, B, e, Hdd, bd, _ = prob.normal(g, d, sig)
+    s_i, c_i, S, _, _, _ = prob.schur(A, B, e, Hdd, bd)
     try:
-        cov = np.linalg.inv(J.T @ J)[:12, :12]
+        cov = np.linalg.inv(S)
     except np.linalg.LinAlgError:
         cov = np.full((12, 12), np.nan)
+    X, Z = prob.XZ(g)
     return (
         X,
         Z,
@@ -809,8 +877,28 @@ def _refine_azb(
             "sigma_camera_rot_deg": float(np.degrees(sig[2])),
             "sigma_camera_trans_mm": float(1000 * sig[3]),
             "covariance": cov,
+            "_azb": (prob, g, d, sig, s_i, c_i, S),
         },
     )
+
+
+def _azb_left_out(info: dict[str, Any], k: int) -> tuple[np.ndarray, np.ndarray]:
+    """X, Z without station ``k``, from the full solution by one Newton step on the
+    reduced (Schur) system: the remaining stations' gradient at the full optimum is −c_k,
+    their information S − s_k. When station k moves the solution by more than 3σ the
+    step is confirmed by a refit (warm-started) on the other stations."""
+    prob, g, d, sig, s_i, c_i, S = info["_azb"]
+    Sk = S - s_i[k]
+    try:
+        dg = -np.linalg.solve(Sk, c_i.sum(axis=0) - c_i[k])
+    except np.linalg.LinAlgError:
+        dg = None
+    if dg is None or float(dg @ Sk @ dg) > 9.0:
+        keep = np.arange(prob.n) != k
+        sub = _Azb(prob.setup, prob.T[keep], prob.N[keep], prob.X0, prob.Z0)
+        gk, _ = sub.solve(g + (dg if dg is not None else 0.0), d[keep], sig)
+        return sub.XZ(gk)
+    return prob.XZ(g + dg)
 
 
 # --------------------------------------------------------------------------- solve
@@ -1166,26 +1254,15 @@ def _leave_one_out(
 ) -> Verification | None:
     """Hold each station out, solve on the rest, predict its board pose through the chain.
 
-    For ``azb`` each held-out solve starts from the full solution with the full
-    solution's noise levels (one weighted refinement), which gives the same answer as a
-    cold solve at a fraction of the cost."""
+    For ``azb`` each held-out solution is a linearised update of the full one
+    (:func:`_azb_left_out`: one Newton step on the reduced system, refitted where the
+    station moves the solution by more than 3σ) — the cost of one solve, not n."""
     out = []
     for k, s in enumerate(stations):
         rest = [t for m, t in enumerate(stations) if m != k]
         try:
-            if method == "azb" and "sigma_robot_rot_deg" in info:
-                _, Nr = _MN(setup, rest)
-                sig = np.array(
-                    [
-                        np.radians(info["sigma_robot_rot_deg"]),
-                        info["sigma_robot_trans_mm"] / 1000,
-                        np.radians(info["sigma_camera_rot_deg"]),
-                        info["sigma_camera_trans_mm"] / 1000,
-                    ]
-                )
-                Xk, Zk, _ = _refine_azb(
-                    setup, np.array([t.T_base_ee for t in rest]), Nr, X, Z, max_rounds=1, sig0=sig
-                )
+            if method == "azb" and "_azb" in info:
+                Xk, Zk = _azb_left_out(info, k)
             else:
                 Xk, Zk, _ = _solve(setup, rest, method)
         except (DegenerateError, np.linalg.LinAlgError):

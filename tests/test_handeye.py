@@ -356,3 +356,31 @@ def test_chi2_quantile_of_the_residual_consensus() -> None:
 
     for p in (0.5, 0.9, 0.999, 0.9999):
         assert _chi2_6_quantile(p) == pytest.approx(chi2.ppf(p, 6), rel=1e-12)
+
+
+@pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
+def test_leave_one_out_update_matches_the_refit(setup: str) -> None:
+    """The linearised leave-one-out (one Newton step on the reduced system from the full
+    solution) lands where a refit without the station at the same noise levels does:
+    within a tenth of how far the station moves the solution."""
+    from calibkit.handeye import _Azb, _azb_left_out, _solve
+    from calibkit.synthetic import synth_handeye_stations
+
+    rng = np.random.default_rng(31)
+    st, _ = synth_handeye_stations(setup, 15, rng, robot_noise=(0.2, 1.5), camera_noise=(0.2, 1.5))
+    X, _, info = _solve(setup, st, "azb")
+    prob, g, d, sig, *_ = info["_azb"]
+    for k in (0, 7, 14):
+        Xl, _ = _azb_left_out(info, k)
+        keep = np.arange(len(st)) != k
+        sub = _Azb(setup, prob.T[keep], prob.N[keep], prob.X0, prob.Z0)
+        Xr, _ = sub.XZ(sub.solve(g, d[keep], sig)[0])
+        lin_mm, lin_deg = transform_distance(Xl, Xr)
+        move_mm, move_deg = transform_distance(X, Xr)
+        assert lin_mm < 0.1 * move_mm + 0.005 and lin_deg < 0.1 * move_deg + 0.0005, (
+            k,
+            lin_mm,
+            move_mm,
+            lin_deg,
+            move_deg,
+        )

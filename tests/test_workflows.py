@@ -99,7 +99,11 @@ def test_quiet_and_verbose_after_the_command(tmp_path: Path) -> None:
         "synth", "handeye", "--setup", "eye-in-hand", "--out", str(tmp_path / "d"), "--quiet"
     )
     assert code == 0, err
-    assert "wrote 15 stations" in out
+    assert out == "" and (tmp_path / "d" / "robot_poses.csv").exists()  # --quiet: no summary
+    code, out, err = run_cli(
+        "synth", "handeye", "--setup", "eye-in-hand", "--out", str(tmp_path / "e")
+    )
+    assert code == 0 and "wrote 15 stations" in out
     code, out, err = run_cli("inspect", str(tmp_path / "d" / "robot_poses.csv"), "-v")
     assert code == 0, err
     code, _, err = run_cli("inspect", "--", "-q")  # after "--" it is an argument

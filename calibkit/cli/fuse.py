@@ -301,5 +301,4 @@ def fuse(
 
             write_fusion_report(result, outs.folder(report_dir), command=obj.command,
                                 provenance=obj.provenance(inputs))  # fmt: skip
-    for line in fusion_lines(result, out=out, report_dir=report_dir):
-        click.echo(line)
+    obj.summary(fusion_lines(result, out=out, report_dir=report_dir))

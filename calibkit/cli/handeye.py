@@ -196,8 +196,7 @@ def handeye(
 
             record_handeye(outs.path(rerun_path), run.result, run.stations)
         write_handeye_result(outs.path(out), run.result, dropped=run.dropped, provenance=prov)
-    for line in handeye_lines(run.result, run.dropped, out=out):
-        click.echo(line)
+    obj.summary(handeye_lines(run.result, run.dropped, out=out))
 
 
 @handeye.command(
@@ -267,8 +266,7 @@ def handeye_verify(
     if out is not None:
         with plan.writing() as outs:
             write_check_csv(outs.path(out), run.check)
-    for line in handeye_check_lines(run.check, run.dropped, out=out):
-        click.echo(line)
+    obj.summary(handeye_check_lines(run.check, run.dropped, out=out))
     if run.check.passed is False:
         raise click.exceptions.Exit(3)
 
@@ -363,7 +361,7 @@ def synth_handeye(
             )  # fmt: skip
         bad = ", ".join(truth["corrupted_stations"]) or "none"
         held = f" and {verify_stations} to {Path(out_dir) / 'verify'}" if verify_stations else ""
-        click.echo(f"wrote {stations} stations to {out_dir}{held} ({regime}; corrupted: {bad})")
+        obj.summary([f"wrote {stations} stations to {out_dir}{held} ({regime}; corrupted: {bad})"])
         return
     from calibkit.workflows import synth_handeye_images
 
@@ -376,6 +374,8 @@ def synth_handeye(
     bad = ", ".join(truth["corrupted_stations"]) or "none"
     joints = " and joints.csv" if truth.get("robot") else ""
     held = f" and {verify_stations} more to {Path(out_dir) / 'verify'}" if verify_stations else ""
-    click.echo(
-        f"wrote {stations} station images{joints} to {out_dir}{held} ({setup}, {regime}; corrupted: {bad}; truth in truth.yaml)"
+    obj.summary(
+        [
+            f"wrote {stations} station images{joints} to {out_dir}{held} ({setup}, {regime}; corrupted: {bad}; truth in truth.yaml)"
+        ]
     )

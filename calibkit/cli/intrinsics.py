@@ -175,8 +175,7 @@ def intrinsics(
         write_camera_result(
             outs.path(out), run.result, detection=run.detection, target=run.target, provenance=prov
         )
-    for line in intrinsics_lines(run.result, run.detection, out=out, report_dir=report_dir):
-        click.echo(line)
+    obj.summary(intrinsics_lines(run.result, run.detection, out=out, report_dir=report_dir))
 
 
 @click.group(
@@ -310,4 +309,4 @@ def synth_intrinsics(
             tmp, spec, np.random.default_rng(seed), preset=p, n_views=n_views,
             provenance=obj.provenance([target_path, camera_path]),
         )  # fmt: skip
-    click.echo(f"wrote {len(truth['views'])} views to {out_dir} (truth in {out_dir}/truth.yaml)")
+    obj.summary([f"wrote {len(truth['views'])} views to {out_dir} (truth in {out_dir}/truth.yaml)"])

@@ -166,8 +166,7 @@ def localize(
             from calibkit.render.rerun import record_localization
 
             record_localization(outs.path(rerun_path), result)
-    for line in localize_lines(result, out=out):
-        click.echo(line)
+    obj.summary(localize_lines(result, out=out))
 
 
 @click.command(

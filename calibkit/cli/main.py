@@ -162,6 +162,15 @@ class State:
         """Print a result line on stdout (results always print; ``--quiet`` only hides chatter)."""
         click.echo(text)
 
+    def summary(self, lines: Sequence[str]) -> None:
+        """The summary of a command that writes files: on stdout; with ``--quiet`` only its
+        warnings, on stderr (the files are the result, the summary is chatter)."""
+        for line in lines:
+            if not self.quiet:
+                click.echo(line)
+            elif "WARNING" in line:
+                click.echo(line.strip(), err=True)
+
     def info(self, text: str) -> None:
         """Chatter on stderr, hidden by ``--quiet``."""
         if not self.quiet:
@@ -227,7 +236,11 @@ Exit codes: 0 done; 2 bad input or degenerate data (one line on stderr);
 
 @click.group(cls=LazyGroup, epilog=EPILOG, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, "--version", prog_name="calibkit")
-@click.option("-q", "--quiet", is_flag=True, help="No progress bars or chatter on stderr.")
+@click.option(
+    "-q", "--quiet", is_flag=True,
+    help="No progress bars, chatter or summaries of written files (warnings and errors still "
+    "print); commands whose output is what they print (inspect, export, robot show) print it.",
+)  # fmt: skip
 @click.option("-v", "--verbose", count=True, help="More log output (-vv for debug).")
 @click.pass_context
 def cli(ctx: click.Context, quiet: bool, verbose: int) -> None:

@@ -209,8 +209,7 @@ def report(
     )
     from calibkit.render.text import error_report_lines
 
-    for line in error_report_lines(summary, by, out_dir):
-        click.echo(line)
+    obj.summary(error_report_lines(summary, by, out_dir))
     if not summary.passed:
         raise click.exceptions.Exit(3)
 
@@ -324,8 +323,7 @@ def evaluate(
         target_col=run.target_col, object_size_mm=object_size_mm, limits=_limits(max_rmse, max_mae, max_max),
         title=title or f"Localisation harness: {dataset.name}", rerun_path=rerun_path, sweep=run.sweep,
     )  # fmt: skip
-    for line in error_report_lines(summary, run.by, out_dir, cross=run.stream):
-        click.echo(line)
+    obj.summary(error_report_lines(summary, run.by, out_dir, cross=run.stream))
     if run.sweep is not None:
         best = ", ".join(f"{k} = {v:g}" for k, v in run.sweep.best.items())
         click.echo(

@@ -19,3 +19,7 @@ joints:
   - {name: joint6, a: 0,       alpha: pi/2,  d: 0,     theta_offset: 0, limits: [0.5445, 4.5169]}
   - {name: joint7, a: 0.088,   alpha: pi/2,  d: 0,     theta_offset: 0, limits: [-3.0159, 3.0159]}
 flange: {a: 0, alpha: 0, d: 0.107, theta: 0}
+# The Franka Hand's TCP (frame "tool"): franka_description end_effectors/common/franka_hand.xacro
+# and franka_hand_arguments.xacro — the hand turned by rpy_ee = (0, 0, -pi/4) at the flange
+# (link8), the TCP tcp_xyz = (0, 0, 0.1034) m beyond it. Without the hand, ignore "tool".
+tool: {translation: [0, 0, 0.1034], rpy: [0, 0, -pi/4]}
