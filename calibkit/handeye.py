@@ -958,9 +958,20 @@ def calibrate_handeye(
     res_mm, res_deg = 1000 * np.linalg.norm(et, axis=1), np.degrees(np.linalg.norm(er, axis=1))
     std_t, std_r = _std_of_X(X, info.get("covariance"))
     loo_method, loo_info = ("azb", info0) if method == "refine" else (method, info)
-    verification = (
-        _leave_one_out(setup, use, loo_method, X, Z, loo_info) if verify and len(use) >= 4 else None
+    verification, loo_X = (
+        _leave_one_out(setup, use, loo_method, X, Z, loo_info)
+        if verify and len(use) >= 4
+        else (None, [])
     )
+    std_source, (vt, vr) = "covariance", (std_t, std_r)
+    jt, jr = _jackknife_std(X, loo_X)
+    if std_t is None and jt is not None:
+        std_source, std_t, std_r, vt, vr = "jackknife", jt, jr, jt, jr
+    elif std_t is not None and jt is not None:
+        assert std_r is not None
+        vt, vr = _validated(std_t, jt, len(loo_X)), _validated(std_r, jr, len(loo_X))
+    elif std_t is None:
+        std_source = "none"
     rms_mm, rms_deg = float(np.sqrt(np.mean(res_mm**2))), float(np.sqrt(np.mean(res_deg**2)))
     if max_residual is not None:
         check_plausible(setup, stations, (rms_mm, rms_deg), max_residual, matched_by=matched_by)
@@ -986,6 +997,9 @@ def calibrate_handeye(
         rms_rotation_deg=rms_deg,
         std_translation_mm=std_t,
         std_rotation_deg=std_r,
+        std_source=std_source,
+        std_validated_translation_mm=vt,
+        std_validated_rotation_deg=vr,
         verification=verification,
         diagnostics=diag,
         warnings=tuple(warnings),
@@ -1206,6 +1220,40 @@ def _screen_stations(
     return use, excluded, diagnose_motions(setup, use) if excluded else diag
 
 
+def _jackknife_std(
+    X: np.ndarray, loo_X: Sequence[np.ndarray]
+) -> tuple[tuple[float, ...] | None, tuple[float, ...] | None]:
+    """Jackknife 1σ of X from its leave-one-out solutions: translation (mm, parent axes),
+    rotation (deg, about X's own axes); sqrt((n − 1)/n Σ (θ_k − θ̄)²)."""
+    n = len(loo_X)
+    if n < 4:
+        return None, None
+    Xs = np.asarray(loo_X)
+    dr = np.degrees(rotvec_from_matrix(np.einsum("ji,njk->nik", X[:3, :3], Xs[:, :3, :3])))
+    dt = 1000 * (Xs[:, :3, 3] - X[:3, 3])
+    f = (n - 1) / n
+    return (
+        tuple(float(v) for v in np.sqrt(f * np.sum((dt - dt.mean(axis=0)) ** 2, axis=0))),
+        tuple(float(v) for v in np.sqrt(f * np.sum((dr - dr.mean(axis=0)) ** 2, axis=0))),
+    )
+
+
+def _validated(
+    formal: tuple[float, ...], jack: tuple[float, ...] | None, n: int
+) -> tuple[float, ...]:
+    """Per component: the jackknife σ where it exceeds the formal one significantly (its
+    variance ratio beyond the 95 % quantile of χ²_{n−1}/(n−1), Wilson–Hilferty), else the
+    formal σ. Real data carries systematic error the covariance does not see."""
+    if jack is None or n < 4:
+        return formal
+    k = n - 1
+    q = (1 - 2 / (9 * k) + 1.6449 * np.sqrt(2 / (9 * k))) ** 3  # χ²_k 95 % / k
+    return tuple(
+        float(j) if f > 0 and (j / f) ** 2 > q else float(f)
+        for f, j in zip(formal, jack, strict=True)
+    )
+
+
 def _std_of_X(
     X: np.ndarray, cov: np.ndarray | None
 ) -> tuple[tuple[float, ...] | None, tuple[float, ...] | None]:
@@ -1251,13 +1299,15 @@ def _leave_one_out(
     X: np.ndarray,
     Z: np.ndarray,
     info: dict[str, Any],
-) -> Verification | None:
+) -> tuple[Verification | None, list[np.ndarray]]:
     """Hold each station out, solve on the rest, predict its board pose through the chain.
+    Returns the verification and the held-out solutions X_k (for the jackknife σ).
 
     For ``azb`` each held-out solution is a linearised update of the full one
     (:func:`_azb_left_out`: one Newton step on the reduced system, refitted where the
     station moves the solution by more than 3σ) — the cost of one solve, not n."""
     out = []
+    sols: list[np.ndarray] = []
     for k, s in enumerate(stations):
         rest = [t for m, t in enumerate(stations) if m != k]
         try:
@@ -1271,8 +1321,9 @@ def _leave_one_out(
         N_pred = invert_transform(Xk) @ invert_transform(M[0]) @ Zk
         mm, deg = transform_distance(N_pred, s.T_cam_target)
         out.append(StationCheck(s.id, float(mm), float(deg)))
+        sols.append(Xk)
     if not out:
-        return None
+        return None, []
     p = np.array([o.position_mm for o in out])
     r = np.array([o.rotation_deg for o in out])
     M, N = _MN(setup, stations)
@@ -1286,7 +1337,7 @@ def _leave_one_out(
         fixed_transform_spread=FixedTransformSpread(
             float(np.sqrt(np.mean(zmm**2))), float(np.sqrt(np.mean(zdeg**2)))
         ),
-    )
+    ), sols
 
 
 # --------------------------------------------------------------------------- reprojection refinement

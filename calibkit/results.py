@@ -658,6 +658,16 @@ class HandEyeCheck(Record):
     passed: bool | None = None
 
 
+_STD_NOTES = {
+    "covariance": "from the covariance of the joint X, Z maximum-likelihood solve (noise levels "
+    "estimated from the residuals); validated_*: scaled up where the leave-one-out spread "
+    "(jackknife) exceeds it significantly",
+    "jackknife": "this method has no covariance: the jackknife spread of its leave-one-out "
+    "solutions, sqrt((n-1)/n sum (x_k - mean)^2)",
+    "none": "no covariance and too few stations for a jackknife",
+}
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class HandEyeResult(Record):
     """A hand-eye solution with its residuals, uncertainty and verification.
@@ -665,7 +675,11 @@ class HandEyeResult(Record):
     ``camera_pose`` is ``T_ee_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand),
     ``target_pose`` the fixed board ``T_base_target`` / ``T_ee_target``. The 1σ are along
     the parent frame's axes (translation, mm) and about the camera's own axes (rotation,
-    deg); None where the method gives no covariance.
+    deg). ``std_source`` says where they come from: ``covariance`` (the joint
+    maximum-likelihood solve), ``jackknife`` (methods without a covariance: the spread of
+    the leave-one-out solutions, (n − 1)/n Σ (θ_k − θ̄)²), or ``none``. The
+    ``std_validated_*`` are what to quote on real data: the covariance σ scaled up where
+    the jackknife shows more spread than it (significant at 95 %), else equal to it.
     """
 
     setup: str
@@ -683,6 +697,9 @@ class HandEyeResult(Record):
     diagnostics: MotionDiagnostics
     warnings: tuple[str, ...] = ()
     noise: dict[str, float] = dataclasses.field(default_factory=dict)
+    std_source: str = "covariance"
+    std_validated_translation_mm: tuple[float, ...] | None = None
+    std_validated_rotation_deg: tuple[float, ...] | None = None
 
     @property
     def names(self) -> tuple[str, str]:
@@ -731,7 +748,10 @@ class HandEyeResult(Record):
             "uncertainty_1sigma": {
                 "translation_mm": opt(self.std_translation_mm),
                 "rotation_deg": opt(self.std_rotation_deg),
-                "note": "from the covariance of the joint X, Z refinement (noise levels estimated from the residuals)",
+                "source": self.std_source,
+                "validated_translation_mm": opt(self.std_validated_translation_mm),
+                "validated_rotation_deg": opt(self.std_validated_rotation_deg),
+                "note": _STD_NOTES.get(self.std_source, ""),
             },
             "residual_rms": {
                 "translation_mm": self.rms_translation_mm,
@@ -778,6 +798,9 @@ class HandEyeResult(Record):
             diagnostics=MotionDiagnostics.from_dict(d["diagnostics"]),
             warnings=tuple(str(w) for w in d.get("warnings", [])),
             noise={str(k): float(v) for k, v in (d.get("noise_estimate") or {}).items()},
+            std_source=str(u.get("source", "covariance" if u.get("translation_mm") else "none")),
+            std_validated_translation_mm=opt(u.get("validated_translation_mm")),
+            std_validated_rotation_deg=opt(u.get("validated_rotation_deg")),
         )
 
     def transform(self, name: str) -> FramedTransform:

@@ -384,3 +384,38 @@ def test_leave_one_out_update_matches_the_refit(setup: str) -> None:
             lin_deg,
             move_deg,
         )
+
+
+@pytest.mark.parametrize("method", ["tsai", "lsq", "cv-tsai", "park"])
+def test_every_method_reports_a_sigma(method: str) -> None:
+    """Methods without a covariance get the jackknife σ of their leave-one-out solutions,
+    of the size of their actual error (known truth), and say where it comes from."""
+    rng = np.random.default_rng(41)
+    errs, sig = [], []
+    for k in range(6):
+        setup = ("eye-in-hand", "eye-to-hand")[k % 2]
+        st, truth = synth_handeye_stations(
+            setup, 15, rng, robot_noise=(0.15, 1.0), camera_noise=(0.15, 1.0)
+        )
+        r = calibrate_handeye(st, setup=setup, method=method)
+        assert r.std_source == "jackknife" and r.std_translation_mm is not None
+        assert r.std_validated_translation_mm == r.std_translation_mm
+        errs.append(1000 * (r.camera_pose.T[:3, 3] - truth["X"][:3, 3]))
+        sig.append(r.std_translation_mm)
+    z = np.abs(np.concatenate(errs)) / np.concatenate(sig)
+    assert 0.4 < float(np.sqrt(np.mean(z**2))) < 2.0, z
+
+
+def test_default_sigma_validated_not_below_formal() -> None:
+    rng = np.random.default_rng(42)
+    st, _ = synth_handeye_stations(
+        "eye-in-hand", 15, rng, robot_noise=(0.15, 1.0), camera_noise=(0.15, 1.0)
+    )
+    r = calibrate_handeye(st, setup="eye-in-hand")
+    assert r.std_source == "covariance"
+    assert all(
+        v >= f for v, f in zip(r.std_validated_translation_mm, r.std_translation_mm, strict=True)
+    )
+    assert all(
+        v >= f for v, f in zip(r.std_validated_rotation_deg, r.std_rotation_deg, strict=True)
+    )

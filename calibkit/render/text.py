@@ -73,13 +73,14 @@ def handeye_lines(
     """Summary of a hand-eye result: the camera transform with 1σ, residuals,
     verification, excluded and dropped stations, warnings."""
     X = res.camera_pose
+    how = " jackknife" if res.std_source == "jackknife" else ""
     std_t = (
-        f"  (1σ {', '.join(f'{v:.2f}' for v in res.std_translation_mm)} mm)"
+        f"  (1σ{how} {', '.join(f'{v:.2f}' for v in res.std_translation_mm)} mm)"
         if res.std_translation_mm
         else ""
     )
     std_r = (
-        f"  (1σ {', '.join(f'{v:.3f}' for v in res.std_rotation_deg)} deg)"
+        f"  (1σ{how} {', '.join(f'{v:.3f}' for v in res.std_rotation_deg)} deg)"
         if res.std_rotation_deg
         else ""
     )
@@ -89,6 +90,14 @@ def handeye_lines(
         f"  {X.name} quaternion_xyzw: {', '.join(f'{v:.6f}' for v in X.quat_xyzw)}{std_r}",
         f"  residual RMS: {res.rms_translation_mm:.2f} mm, {res.rms_rotation_deg:.3f} deg",
     ]
+    vt, vr = res.std_validated_translation_mm, res.std_validated_rotation_deg
+    if vt and vr and (vt != res.std_translation_mm or vr != res.std_rotation_deg):
+        lines.append(
+            f"  validated 1σ (the leave-one-out spread exceeds the covariance's): translation "
+            f"{', '.join(f'{v:.2f}' for v in vt)} mm, rotation {', '.join(f'{v:.3f}' for v in vr)} deg"
+        )
+    elif res.std_source == "none":
+        lines.append("  no 1σ: the method has no covariance and too few stations for a jackknife")
     v = res.verification
     if v is not None:
         lines.append(
