@@ -26,6 +26,7 @@ names (``a_mm, alpha_deg, d_mm, theta_offset_deg``). The shipped library lives i
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import re
 import threading
@@ -689,6 +690,20 @@ class Robot:
 
     # -------------------------------------------------------------- joint values
 
+    @functools.cached_property
+    def _joint_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per joint: the magnitude beyond which a value is a unit error (a full turn, or
+        the table's wider limits, for revolute; MAX_PRISMATIC_M for prismatic) and the
+        limits with their 1e-12 tolerance."""
+        reach = np.array([
+            MAX_PRISMATIC_M if j.type == "prismatic"
+            else max(2 * np.pi, abs(j.lower or 0.0), abs(j.upper or 0.0)) + 1e-9
+            for j in self.table.joints
+        ])  # fmt: skip
+        lo = np.array([-np.inf if j.lower is None else j.lower - 1e-12 for j in self.table.joints])
+        hi = np.array([np.inf if j.upper is None else j.upper + 1e-12 for j in self.table.joints])
+        return reach, lo, hi
+
     def check_joints(
         self, q: npt.ArrayLike, *, check_limits: bool = True, source: str | None = None
     ) -> np.ndarray:
@@ -702,6 +717,10 @@ class Robot:
         if not np.all(np.isfinite(qa)):
             raise InputError(f"{pre}joint values contain NaN or infinite values")
         Q = qa.reshape(-1, self.n_joints)
+        reach, lo, hi = self._joint_bounds
+        A = np.abs(Q)
+        if not (np.any(A > reach) or (check_limits and (np.any(Q < lo) or np.any(Q > hi)))):
+            return qa  # the common case, checked at once; the loops below name the culprit
         for k, j in enumerate(self.table.joints):
             # Beyond a full turn (or the table's own wider limits) a revolute value is degrees
             # given as radians: 90 "rad" is 14 turns. Checked with --no-limits too.
@@ -765,21 +784,28 @@ class Robot:
         model, _, _, _ = self._build()
         fid = self._frame_id(frame)
         m = Qa.shape[0]
-        T = np.broadcast_to(np.eye(4), (m, 4, 4)).copy()
+        # The top 3 rows of every configuration's transform stacked into one (3m, 4)
+        # array: a fixed joint placement is one matrix product (BLAS) for all of them, and
+        # the joint's own motion (a rotation about, or a slide along, its local z) mixes
+        # columns 0 and 1 (or adds column 2 to column 3) — a few vector operations.
+        C = np.repeat(np.cos(Qa), 3, axis=0)  # (3m, n): one value per row of each config
+        S = np.repeat(np.sin(Qa), 3, axis=0)
+        T = np.zeros((m, 3, 4))
+        T[:, 0, 0] = T[:, 1, 1] = T[:, 2, 2] = 1.0
+        T2 = T.reshape(3 * m, 4)
         for k, j in enumerate(self.table.joints):
-            M = np.asarray(model.jointPlacements[k + 1].homogeneous)
-            J = np.broadcast_to(np.eye(4), (m, 4, 4)).copy()
-            qk = Qa[:, k]
+            T2 = T2 @ np.asarray(model.jointPlacements[k + 1].homogeneous)
             if j.type == "revolute":
-                c, s = np.cos(qk), np.sin(qk)
-                J[:, 0, 0] = c
-                J[:, 0, 1] = -s
-                J[:, 1, 0] = s
-                J[:, 1, 1] = c
+                c, s = C[:, k], S[:, k]
+                c0, c1 = T2[:, 0].copy(), T2[:, 1].copy()
+                T2[:, 0] = c * c0 + s * c1
+                T2[:, 1] = c * c1 - s * c0
             else:
-                J[:, 2, 3] = qk
-            T = (T @ M) @ J
-        return T @ np.asarray(model.frames[fid].placement.homogeneous)
+                T2[:, 3] += np.repeat(Qa[:, k], 3) * T2[:, 2]
+        out = np.empty((m, 4, 4))
+        out[:, :3] = (T2 @ np.asarray(model.frames[fid].placement.homogeneous)).reshape(m, 3, 4)
+        out[:, 3] = (0.0, 0.0, 0.0, 1.0)
+        return out
 
     def jacobian(
         self,
