@@ -4,6 +4,10 @@
 60x60 px per frame. Baseline: a straightforward per-pixel Python implementation of the
 weighted centroid (loops over the box's pixels), run on the same boxes.
 Targets (one core): weighted_centroid >= 200 frames/s, sphere (calibkit's) >= 30 frames/s.
+Then the whole process as a user runs it: `calibkit localize --method weighted_centroid`
+on --files-frames 16-bit depth PNGs (mm) with YOLO label files of the same 20 boxes —
+decode, estimate, write the CSV — in-process after a warm-up run (interpreter start and
+imports are paid once per run, not per frame). Target >= 150 frames/s.
 
 Run: .venv/bin/python benchmarks/localize_speed.py [--frames 30]
 """
@@ -59,6 +63,7 @@ def python_weighted_centroid(
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=30)
+    ap.add_argument("--files-frames", type=int, default=200)
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     frames = []
@@ -91,6 +96,54 @@ def main() -> None:
         t_py = (time.perf_counter() - t0) * args.frames / n
     print(
         f"  per-pixel Python weighted centroid: {args.frames / t_py:8.1f} frames/s; calibkit is {t_py / t_wc:.0f}x faster"
+    )
+    whole_process(frames, args.files_frames)
+
+
+def whole_process(frames: list, n: int) -> None:
+    """`calibkit localize` on n frames written as PNG + YOLO labels (the rendered frames
+    reused in turn), timed in-process after a warm-up on 5 frames."""
+    import tempfile
+    from pathlib import Path
+
+    import cv2
+
+    from calibkit.camera import save_camera
+    from calibkit.cli.main import main as cli
+
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        save_camera(root / "camera.yaml", CAM)
+        for sub in ("depth", "labels", "warm_depth", "warm_labels"):
+            (root / sub).mkdir()
+        W, H = CAM.size
+        for k in range(n):
+            depth, boxes = frames[k % len(frames)]
+            raw = np.where(np.isfinite(depth), np.round(depth * 1000), 0).astype(np.uint16)
+            lines = [
+                f"0 {(b[0] + b[2]) / 2 / W:.6f} {(b[1] + b[3]) / 2 / H:.6f} {(b[2] - b[0]) / W:.6f} {(b[3] - b[1]) / H:.6f}"
+                for b in boxes
+            ]
+            for d, lab in (
+                (("depth", "labels"), ("warm_depth", "warm_labels"))
+                if k < 5
+                else (("depth", "labels"),)
+            ):
+                cv2.imwrite(str(root / d / f"f{k:05d}.png"), raw)
+                (root / lab / f"f{k:05d}.txt").write_text("\n".join(lines) + "\n")
+
+        def run(d: str, lab: str, out: str) -> None:
+            code = cli(["-q", "localize", "--camera", str(root / "camera.yaml"), "--depth", str(root / d),
+                        "--boxes", str(root / lab), "--method", "weighted_centroid", "-o", str(root / out)])  # fmt: skip
+            assert code == 0
+
+        run("warm_depth", "warm_labels", "warm.csv")
+        t0 = time.perf_counter()
+        run("depth", "labels", "points.csv")
+        dt = time.perf_counter() - t0
+    print(
+        f"  whole process (calibkit localize, {n} PNG frames x 20 boxes, decode + estimate + write): "
+        f"{n / dt:6.1f} frames/s (target >= 150: {'PASS' if n / dt >= 150 else 'MISS'})"
     )
 
 

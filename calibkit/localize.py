@@ -25,7 +25,8 @@ loop.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+import math
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -82,15 +83,15 @@ def _box_window(depth: np.ndarray, box: npt.ArrayLike) -> tuple[int, int, int, i
     """The box as integer pixel bounds clipped to the image (x1, y1 exclusive)."""
     h, w = depth.shape
     x0, y0, x1, y1 = (float(v) for v in np.asarray(box, dtype=float).reshape(4))
-    if not (np.isfinite([x0, y0, x1, y1]).all() and x1 > x0 and y1 > y0):
+    if not (all(map(math.isfinite, (x0, y0, x1, y1))) and x1 > x0 and y1 > y0):
         raise InputError(f"box {[x0, y0, x1, y1]} is empty or not finite")
     if x1 <= 0 or y1 <= 0 or x0 >= w or y0 >= h:
         raise InputError(f"box {[x0, y0, x1, y1]} lies outside the {w}x{h} image")
     return (
-        max(0, int(np.floor(x0))),
-        max(0, int(np.floor(y0))),
-        min(w, int(np.ceil(x1))),
-        min(h, int(np.ceil(y1))),
+        max(0, math.floor(x0)),
+        max(0, math.floor(y0)),
+        min(w, math.ceil(x1)),
+        min(h, math.ceil(y1)),
     )
 
 
@@ -186,7 +187,8 @@ def est_weighted_centroid(
     X0, Y0, X1, Y1 = _box_window(depth, b)
     d = depth[Y0:Y1, X0:X1]
     g = camera.normalized_grid[Y0:Y1, X0:X1]
-    ok = (d > 0) & np.isfinite(g[..., 0])  # NaN depth compares False
+    whole_grid = camera.normalized_grid_finite
+    ok = d > 0 if whole_grid else (d > 0) & np.isfinite(g[..., 0])  # NaN depth compares False
     n_ok = int(np.count_nonzero(ok))
     ratio = n_ok / d.size
     if ratio < min_valid_ratio or n_ok == 0:
@@ -198,14 +200,18 @@ def est_weighted_centroid(
     uc, vc = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
     sigma = sigma_frac * (b[2] - b[0])
     dz = np.where(ok, d, 0.0)
-    dbar = float(np.mean(d[ok]) if depth_reference == "mean" else np.median(d[ok]))
+    dbar = float(dz.sum()) / n_ok if depth_reference == "mean" else float(np.median(d[ok]))
     # Weights on the whole window (zero where there is no depth); the spatial part is separable.
     wu = np.exp(-((np.arange(X0, X1) - uc) ** 2) / (2 * sigma**2))
     wv = np.exp(-((np.arange(Y0, Y1) - vc) ** 2) / (2 * sigma**2))
-    w = np.where(ok, np.outer(wv, wu) * np.exp(-np.abs(dz - dbar) / kappa_m), 0.0)
+    w = np.outer(wv, wu) * np.exp(-np.abs(dz - dbar) / kappa_m)
+    w[~ok] = 0.0
     wz = w * dz
-    gx = np.where(ok, g[..., 0], 0.0)
-    gy = np.where(ok, g[..., 1], 0.0)
+    if whole_grid:  # no NaN in the grid: the zero weights already drop the holes
+        gx, gy = g[..., 0], g[..., 1]
+    else:
+        gx = np.where(ok, g[..., 0], 0.0)
+        gy = np.where(ok, g[..., 1], 0.0)
     sw = float(w.sum())
     p = np.array([float((wz * gx).sum()), float((wz * gy).sum()), float(wz.sum())]) / sw
     second = float((wz * dz * (gx * gx + gy * gy + 1.0)).sum()) / sw  # E|P|²
@@ -650,8 +656,10 @@ def _read_npy_depth(path: Path) -> np.ndarray:
 
 
 def check_depth_range(d: np.ndarray, path: Path, scale: float | None) -> np.ndarray:
-    """Refuse depth whose median valid value no RGB-D sensor measures (a unit error)."""
-    valid = d[np.isfinite(d)]
+    """Refuse depth whose median valid value no RGB-D sensor measures (a unit error).
+    (On every 4th pixel of every 4th row: a unit error moves the whole image.)"""
+    sub = d[::4, ::4]
+    valid = sub[np.isfinite(sub)]
     if valid.size == 0:
         return d
     med = float(np.median(valid))
@@ -774,6 +782,24 @@ def locate_boxes(
     return out
 
 
+def _prefetched(
+    frames: Sequence[str], depths: Mapping[str, Path], scale: float
+) -> Iterator[np.ndarray]:
+    """The frames' depth images in order, decoded by a small thread pool a few frames ahead
+    (PNG decoding releases the GIL, so it overlaps with the estimation of earlier frames).
+    An unreadable file raises its error when its frame's turn comes."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    ahead = 4
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futs = [pool.submit(read_depth, depths[f], scale) for f in frames[:ahead]]
+        for i in range(len(frames)):
+            if i + ahead < len(frames):
+                futs.append(pool.submit(read_depth, depths[frames[i + ahead]], scale))
+            yield futs[i].result()
+            futs[i] = None  # type: ignore[call-overload]  # release the image
+
+
 def locate_frames(
     camera: CameraModel,
     depths: Mapping[str, Path],
@@ -794,8 +820,9 @@ def locate_frames(
     fc.check_frames(frames)
     rows: list[Located] = []
     poses = {}
-    for frame in frames:
-        depth = read_depth(depths[frame], depth_scale_m_per_unit)
+    for frame, depth in zip(
+        frames, _prefetched(frames, depths, depth_scale_m_per_unit), strict=True
+    ):
         if depth.shape != (camera.height, camera.width):
             raise InputError(
                 f"{depths[frame]}: depth image is {depth.shape[1]}x{depth.shape[0]}, the camera is {camera.width}x{camera.height}"

@@ -37,9 +37,7 @@ def calibkit(*args: object, ok: Sequence[int] = (0,)) -> str:
     return its stdout. A failing command stops the example with its message."""
     argv = [str(a) for a in args]
     print("$ calibkit " + " ".join(argv), flush=True)
-    r = subprocess.run(
-        [sys.executable, "-m", "calibkit", "-q", *argv], capture_output=True, text=True
-    )
+    r = subprocess.run([sys.executable, "-m", "calibkit", *argv], capture_output=True, text=True)
     if r.returncode not in ok:
         sys.exit(f"calibkit {argv[0]} failed (exit {r.returncode}): {r.stderr.strip()}")
     return r.stdout

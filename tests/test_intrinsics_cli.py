@@ -38,7 +38,6 @@ def test_end_to_end_recovers_truth_and_writes_report(tmp_path, dataset):
     data, _truth = dataset
     out = tmp_path / "camera.yaml"
     code, stdout, err = run_cli(
-        "--quiet",
         "intrinsics",
         "--target",
         str(TARGET),
@@ -136,7 +135,6 @@ def test_corrupt_image_is_reported_not_fatal(tmp_path, dataset):
     shutil.copytree(data / "images", imgs)
     (imgs / "zz_corrupt.jpg").write_bytes(b"\xff\xd8\xff\xe0 not a jpeg")
     code, out, err = run_cli(
-        "--quiet",
         "intrinsics",
         "--target",
         str(TARGET),

@@ -281,6 +281,11 @@ class CameraModel:
         return out
 
     @functools.cached_property
+    def normalized_grid_finite(self) -> bool:
+        """Whether every pixel of :attr:`normalized_grid` has a ray (no NaN)."""
+        return bool(np.isfinite(self.normalized_grid).all())
+
+    @functools.cached_property
     def normalized_grid(self) -> np.ndarray:
         """Undistorted normalised coordinates ``(X/Z, Y/Z)`` of every pixel centre, shape
         (height, width, 2) (NaN outside the valid field); computed once per camera. A point

@@ -212,7 +212,9 @@ def target_render(obj, spec_path: Path, out: Path, dpi: int) -> None:
     obj.outputs([spec_path]).file(out, suffixes=(".png", ".svg", ".pdf"), what="printable targets")
     info = render_target(load_target(spec_path), out, dpi=dpi)
     pw, ph = info["page_size_mm"]
-    click.echo(f"wrote {out}: page {pw:.1f} x {ph:.1f} mm; print at 100 % and check the scale bar")
+    obj.summary(
+        [f"wrote {out}: page {pw:.1f} x {ph:.1f} mm; print at 100 % and check the scale bar"]
+    )
 
 
 @target.command(

@@ -348,12 +348,14 @@ def synth_scene(
         provenance=obj.provenance([camera_path, mount_path]),
     )  # fmt: skip
     if vibration is not None:
-        click.echo(
+        obj.summary([
             f"wrote a {vibration} vibration stream: {info['frames']} frames, {info['targets']} targets, "
             f"{info['imu_samples']} IMU samples to {out_dir}"
-        )
+        ])  # fmt: skip
         return
     reps = f" ({frames} scenes × {trials} trials)" if trials > 1 else ""
-    click.echo(
-        f"wrote {info['frames']} frames{reps} with {info['objects']} objects to {out_dir} (truth in truth.csv)"
+    obj.summary(
+        [
+            f"wrote {info['frames']} frames{reps} with {info['objects']} objects to {out_dir} (truth in truth.csv)"
+        ]
     )

@@ -326,8 +326,10 @@ def evaluate(
     obj.summary(error_report_lines(summary, run.by, out_dir, cross=run.stream))
     if run.sweep is not None:
         best = ", ".join(f"{k} = {v:g}" for k, v in run.sweep.best.items())
-        click.echo(
-            f"sweep of {run.sweep.method}: lowest 3D RMSE {run.sweep.best_rmse_mm:.2f} mm at {best} ({out_dir}/sweep.md)"
+        obj.summary(
+            [
+                f"sweep of {run.sweep.method}: lowest 3D RMSE {run.sweep.best_rmse_mm:.2f} mm at {best} ({out_dir}/sweep.md)"
+            ]
         )
     if not summary.passed:
         raise click.exceptions.Exit(3)
