@@ -3,8 +3,11 @@
 * ``ros2-static`` — the ``ros2 run tf2_ros static_transform_publisher`` argument line.
 * ``ros2-launch`` — a Python launch file starting that publisher.
 * ``urdf-joint`` — a ``<joint type="fixed">`` with ``origin xyz`` (m) and ``rpy`` (rad).
-* ``moveit`` — MoveIt-calibration-style YAML (``frame_id``, ``child_frame_id``,
-  ``translation`` m, ``rotation`` quaternion xyzw).
+* ``moveit`` — the launch file the MoveIt Calibration GUI saves ("Save camera pose"):
+  ROS 1 XML starting ``tf2_ros static_transform_publisher`` with the positional
+  ``x y z qx qy qz qw frame child``.
+* ``moveit-yaml`` — calibkit's YAML (``frame_id``, ``child_frame_id``, ``translation`` m,
+  ``rotation`` quaternion xyzw), what ``--to moveit`` wrote before.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from calibkit.errors import InputError
 __all__ = ["EXPORT_FORMATS", "check_frame_name", "export_transform", "parse_export"]
 
 
-EXPORT_FORMATS = ("ros2-static", "ros2-launch", "urdf-joint", "moveit")
+EXPORT_FORMATS = ("ros2-static", "ros2-launch", "urdf-joint", "moveit", "moveit-yaml")
 
 
 def _rpy_xyz(T: np.ndarray) -> np.ndarray:
@@ -60,8 +63,10 @@ def export_transform(T_parent_child: np.ndarray, fmt: str, *, parent: str, child
       (``--x … --qx … --frame-id parent --child-frame-id child``; quaternion, no Euler ambiguity).
     * ``ros2-launch`` — a Python launch-file snippet starting that publisher.
     * ``urdf-joint`` — ``<joint type="fixed">`` with ``origin xyz`` (m) and ``rpy`` (rad).
-    * ``moveit`` — MoveIt-calibration-style YAML (``frame_id``, ``child_frame_id``,
-      ``translation`` m, ``rotation`` quaternion xyzw).
+    * ``moveit`` — the ROS 1 launch file MoveIt Calibration's GUI saves
+      (``static_transform_publisher`` with positional ``x y z qx qy qz qw frame child``).
+    * ``moveit-yaml`` — YAML (``frame_id``, ``child_frame_id``, ``translation`` m,
+      ``rotation`` quaternion xyzw).
     """
     from calibkit.geometry import check_transform, quat_xyzw_from_matrix
 
@@ -91,7 +96,7 @@ def export_transform(T_parent_child: np.ndarray, fmt: str, *, parent: str, child
             "def generate_launch_description():\n"
             "    return LaunchDescription([\n"
             f"        Node(package='tf2_ros', executable='static_transform_publisher', "
-            f"name={('calibkit_' + child.replace('/', '_'))!r},\n"
+            f"name={_node_name('calibkit_' + child)!r},\n"
             f"             arguments=[{listed}]),\n"
             "    ])\n"
         )
@@ -108,6 +113,21 @@ def export_transform(T_parent_child: np.ndarray, fmt: str, *, parent: str, child
         ET.indent(joint, space="  ")
         return ET.tostring(joint, encoding="unicode") + "\n"
     if fmt == "moveit":
+        from xml.sax.saxutils import quoteattr
+
+        rpy = _rpy_xyz(T)
+        pos = " ".join(f(v) for v in t)
+        name = f"T_{parent}_{child}".replace("--", "- -")  # "--" may not appear in an XML comment
+        return (
+            "<launch>\n"
+            f"  <!-- written by calibkit, as MoveIt Calibration's GUI saves a camera pose: {name}"
+            " (m; quaternion x y z w; the rpy in this comment is extrinsic XYZ, as in a URDF) -->\n"
+            f'  <!-- xyz="{pos}" rpy="{" ".join(f(v) for v in rpy)}" -->\n'
+            '  <node pkg="tf2_ros" type="static_transform_publisher" name="camera_link_broadcaster"\n'
+            f"      args={quoteattr(f'{pos}   ' + ' '.join(f(v) for v in q) + f' {parent} {child}')} />\n"
+            "</launch>\n"
+        )
+    if fmt == "moveit-yaml":
         import yaml
 
         doc = {
@@ -158,6 +178,30 @@ def parse_export(text: str, fmt: str) -> tuple[np.ndarray, str, str]:
             str(c.get("link")),
         )
     if fmt == "moveit":
+        import xml.etree.ElementTree as ET
+
+        try:
+            root = ET.fromstring(text)
+        except ET.ParseError as exc:
+            raise InputError(f"MoveIt launch file is not valid XML: {exc}") from None
+        node = next(
+            (n for n in root.iter("node") if n.get("type") == "static_transform_publisher"), None
+        )
+        if node is None:
+            raise InputError("no static_transform_publisher node in the launch file")
+        a = str(node.get("args", "")).split()
+        if len(a) != 9:
+            raise InputError(
+                f"static_transform_publisher args: expected x y z qx qy qz qw frame child, got {len(a)} values"
+            )
+        return (
+            make_transform(
+                matrix_from_quat_xyzw([float(v) for v in a[3:7]]), [float(v) for v in a[:3]]
+            ),
+            a[7],
+            a[8],
+        )
+    if fmt == "moveit-yaml":
         from calibkit.io import parse_yaml_text
 
         d = parse_yaml_text(text)
@@ -169,6 +213,13 @@ def parse_export(text: str, fmt: str) -> tuple[np.ndarray, str, str]:
             str(d["child_frame_id"]),
         )
     raise InputError(f"unknown export format {fmt!r}; use one of {', '.join(EXPORT_FORMATS)}")
+
+
+def _node_name(name: str) -> str:
+    """A valid ROS node name: letters, digits and underscores, not starting with a digit
+    (``robot1/camera_color_optical_frame`` → ``robot1_camera_color_optical_frame``)."""
+    n = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    return n if n and not n[0].isdigit() else f"n_{n}"
 
 
 def _launch_arguments(text: str) -> list[str]:

@@ -370,20 +370,51 @@ def _write_visp_pose(p: Path, table: PoseTable, options: dict[str, Any]) -> None
 # --------------------------------------------------------------------------- paired files (read only)
 
 
+def _moveit_gui_samples(text: str, p: Path) -> np.ndarray:
+    """The samples the MoveIt Calibration GUI saves ("Save samples"): a YAML list of
+    ``{effector_wrt_world: [16], object_wrt_sensor: [16]}``, 4x4 row-major — T_base_ee and
+    T_cam_target — as (n, 2, 4, 4)."""
+    from calibkit.io import parse_yaml_text
+
+    what = (
+        "not MoveIt Calibration samples: expected the GUI's YAML list of {effector_wrt_world, "
+        "object_wrt_sensor} (16 numbers each, row-major) or its solver test's pose_samples.json "
+        "(a list of [T_base_ee, T_cam_target] 4x4 pairs)"
+    )
+    try:
+        doc = parse_yaml_text(text)
+    except InputError:
+        raise InputError(f"{p}: {what}") from None
+    if not isinstance(doc, list) or not doc or not all(isinstance(d, dict) for d in doc):
+        raise InputError(f"{p}: {what}")
+    out = np.empty((len(doc), 2, 4, 4))
+    for k, d in enumerate(doc):
+        for j, key in enumerate(("effector_wrt_world", "object_wrt_sensor")):
+            v = d.get(key)
+            try:
+                a = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                a = np.zeros(0)
+            if a.shape != (16,):
+                raise InputError(
+                    f"{p}: sample {k}: {key} must be 16 numbers (4x4 row-major), got {v!r:.60}"
+                )
+            out[k, j] = a.reshape(4, 4)
+    return out
+
+
 def _read_moveit(p: Path, part: str | None, unit: str | None) -> PoseTable:
     import json
 
     from calibkit.geometry import check_transform
     from calibkit.paths import read_text
 
-    text = read_text(p, what="MoveIt pose_samples.json")
+    text = read_text(p, what="MoveIt samples")
     try:
         doc = json.loads(text)
         arr = np.asarray(doc, dtype=float)
     except (json.JSONDecodeError, ValueError, TypeError):
-        raise InputError(
-            f"{p}: not a MoveIt pose_samples.json (a list of [T_base_ee, T_cam_target] 4x4 pairs)"
-        ) from None
+        arr = _moveit_gui_samples(text, p)
     if arr.ndim != 4 or arr.shape[1:] != (2, 4, 4):
         raise InputError(f"{p}: expected a list of pairs of 4x4 matrices, got shape {arr.shape}")
     if part not in ("robot", "target"):
@@ -478,8 +509,9 @@ for _f in (
     PoseFormat("visp-pose", (".yaml", ".yml"), "ViSP vpPoseVector (θu)",
                lambda p, part, unit: PoseTable(read_visp_pose_vector(p)[None], (p.stem,), source=str(p)),
                _write_visp_pose, sniff=lambda p, head: "rows: 6" in head and "cols: 1" in head),
-    PoseFormat("moveit-samples", (".json",), "MoveIt Calibration pose_samples.json",
-               _read_moveit, sniff=lambda p, head: head.lstrip().startswith("[[")),
+    PoseFormat("moveit-samples", (".json", ".yaml", ".yml"),
+               "MoveIt Calibration samples (the GUI's YAML or the solver test's pose_samples.json)",
+               _read_moveit, sniff=lambda p, head: head.lstrip().startswith("[[") or "effector_wrt_world" in head),
     PoseFormat("camodocal", (".yaml", ".yml"), "CamOdoCal TransformPairsInput.yml",
                _read_camodocal, sniff=lambda p, head: "frameCount" in head and "T1_0" in head),
 ):  # fmt: skip

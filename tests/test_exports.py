@@ -79,9 +79,18 @@ def test_each_emitter_parses_back_in_its_own_language(parent: str) -> None:
     assert [e.tag for e in joint] == ["parent", "child", "origin"]
     assert joint.find("parent").get("link") == parent  # type: ignore[union-attr]
 
-    doc = yaml.safe_load(export_transform(T, "moveit", parent=parent, child=child))
+    doc = yaml.safe_load(export_transform(T, "moveit-yaml", parent=parent, child=child))
     assert set(doc) == {"frame_id", "child_frame_id", "translation", "rotation"}
     assert doc["frame_id"] == parent
+
+    # MoveIt Calibration GUI's launch file: positional x y z qx qy qz qw frame child
+    launch = ET.fromstring(export_transform(T, "moveit", parent=parent, child=child))
+    node = launch.find("node")
+    assert launch.tag == "launch" and node is not None
+    assert node.get("pkg") == "tf2_ros" and node.get("type") == "static_transform_publisher"
+    a = str(node.get("args")).split()
+    assert len(a) == 9 and a[7:] == [parent, child]
+    np.testing.assert_allclose([float(v) for v in a[:3]], T[:3, 3], atol=1e-15)
 
     for fmt in EXPORT_FORMATS:
         back, p, c = parse_export(export_transform(T, fmt, parent=parent, child=child), fmt)

@@ -79,8 +79,10 @@ def test_cli_export(tmp_path):
         ).max()
         <= 1e-9
     )
-    code, out, _ = run_cli("export", str(tmp_path / "he.yaml"), "--to", "moveit", "--fixed")
+    code, out, _ = run_cli("export", str(tmp_path / "he.yaml"), "--to", "moveit-yaml", "--fixed")
     assert "frame_id: base" in out and "child_frame_id: target" in out
+    code, out, _ = run_cli("export", str(tmp_path / "he.yaml"), "--to", "moveit", "--fixed")
+    assert "static_transform_publisher" in out and ' base target"' in out
     (tmp_path / "cam.yaml").write_text("kind: camera\n")
     code, _, err = run_cli("export", str(tmp_path / "cam.yaml"), "--to", "moveit")
     assert code == 2 and "not a calibkit hand-eye result" in err

@@ -138,3 +138,24 @@ def test_kalibr_camchain_key_and_rostopic(tmp_path: Path) -> None:
     code, _, err = run_cli("convert", str(src), str(tmp_path / "ros.yaml"), "--rostopic", "/x")
     assert_one_line_error(code, err, "rostopic", "Kalibr")
     assert not (tmp_path / "ros.yaml").exists()
+
+
+def test_moveit_gui_samples_yaml(tmp_path: Path) -> None:
+    """The samples MoveIt Calibration's GUI saves: YAML list of effector_wrt_world (T_base_ee)
+    and object_wrt_sensor (T_cam_target), 16 numbers row-major each."""
+    A, B = _poses(5, 1), _poses(5, 2)
+    p = tmp_path / "samples.yaml"
+    with open(p, "w") as fh:
+        for a, b in zip(A, B, strict=True):
+            fh.write("- effector_wrt_world: [" + ", ".join(f"{v:.12g}" for v in a.ravel()) + "]\n")
+            fh.write("  object_wrt_sensor: [" + ", ".join(f"{v:.12g}" for v in b.ravel()) + "]\n")
+    rob = read_pose_file(p, "moveit-samples", part="robot")
+    tgt = read_pose_file(p, "moveit-samples", part="target")
+    np.testing.assert_allclose(rob.T, A, atol=1e-10)
+    np.testing.assert_allclose(tgt.T, B, atol=1e-10)
+    code, _, err = run_cli("convert", str(p), str(tmp_path / "r.csv"), "--part", "robot")
+    assert code == 0, err  # detected by content
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("- effector_wrt_world: [1, 2, 3]\n  object_wrt_sensor: [1]\n")
+    code, _, err = run_cli("convert", str(bad), str(tmp_path / "b.csv"), "--part", "robot")
+    assert_one_line_error(code, err, "16 numbers")

@@ -12,7 +12,7 @@ import click
 Examples:
   calibkit export handeye.yaml --to ros2-static
   calibkit export handeye.yaml --to urdf-joint --parent tool0 --child camera_color_optical_frame
-  calibkit export handeye.yaml --to moveit -o camera_pose.yaml
+  calibkit export handeye.yaml --to moveit -o camera_pose.launch   # as MoveIt Calibration saves it
   calibkit export handeye.yaml --to ros2-launch -o calib_tf.launch.py
 """
 )
@@ -21,7 +21,7 @@ Examples:
     "--to",
     "fmt",
     required=True,
-    type=click.Choice(["ros2-static", "ros2-launch", "urdf-joint", "moveit"]),
+    type=click.Choice(["ros2-static", "ros2-launch", "urdf-joint", "moveit", "moveit-yaml"]),
 )
 @click.option(
     "--parent",
