@@ -159,3 +159,34 @@ def test_moveit_gui_samples_yaml(tmp_path: Path) -> None:
     bad.write_text("- effector_wrt_world: [1, 2, 3]\n  object_wrt_sensor: [1]\n")
     code, _, err = run_cli("convert", str(bad), str(tmp_path / "b.csv"), "--part", "robot")
     assert_one_line_error(code, err, "16 numbers")
+
+
+@pytest.mark.parametrize("ext", ["yml", "xml"])
+def test_opencv_stereo_file(tmp_path: Path, ext: str) -> None:
+    """stereoCalibrate's K1 D1 K2 D2 R T as scripts save them with cv2.FileStorage:
+    one camera by --camera-name left|right, the extrinsic as T_right_left."""
+    import cv2
+
+    p = tmp_path / f"stereo.{ext}"
+    fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 1280)
+    fs.write("image_height", 720)
+    fs.write("K1", np.array([[700.0, 0, 640], [0, 701, 360], [0, 0, 1]]))
+    fs.write("D1", np.array([[-0.1, 0.02, 0.001, -0.001, 0.003]]))
+    fs.write("K2", np.array([[705.0, 0, 630], [0, 704, 355], [0, 0, 1]]))
+    fs.write("D2", np.array([[-0.12, 0.03, 0.0, 0.0, 0.001, 0.0, 0.0, 0.0]]))
+    fs.write("R", np.eye(3))
+    fs.write("T", np.array([[-0.12], [0.0], [0.001]]))
+    fs.release()
+    from calibkit.camera import load_camera_document
+
+    left, _ = load_camera_document(p, camera_name="left")
+    right, extra = load_camera_document(p, camera_name="right")
+    assert left.fx == 700 and left.model == "plumb_bob" and left.size == (1280, 720)
+    assert np.allclose(left.dist, [-0.1, 0.02, 0.001, -0.001, 0.003])
+    assert right.fx == 705 and right.model == "rational"
+    np.testing.assert_allclose(extra["T_right_left"][:3, 3], [-0.12, 0.0, 0.001])
+    code, _, err = run_cli("convert", str(p), str(tmp_path / "x.yaml"))
+    assert_one_line_error(code, err, "--camera-name left or right")
+    code, _, err = run_cli("convert", str(p), str(tmp_path / "r.yaml"), "--camera-name", "right")
+    assert code == 0 and load_camera(tmp_path / "r.yaml").fx == 705

@@ -255,6 +255,8 @@ def _warn_fisheye_as_plumb_bob(model: CameraModel, inner: Any, src: str) -> None
 
 
 def _read_ros(probe: Probe, camera_name: str | None) -> tuple[CameraModel, dict[str, Any]]:
+    if _looks_stereo(probe.text):  # an OpenCV stereo file with a .yaml/.yml name
+        return _read_opencv(probe, camera_name)
     doc = probe.yaml
     if _is_kalibr(probe):  # a camchain read through --from ros
         return _read_kalibr(probe, camera_name)
@@ -342,9 +344,83 @@ def _read_filestorage(path: Path) -> dict[str, Any]:
 
 
 def _read_opencv(probe: Probe, camera_name: str | None) -> tuple[CameraModel, dict[str, Any]]:
-    if probe.path.suffix.lower() == ".xml":
-        return _camera_doc(_read_filestorage(probe.path), str(probe.path))
+    if probe.path.suffix.lower() == ".xml" or _looks_stereo(probe.text):
+        doc = _read_filestorage(probe.path)
+        if _stereo_keys(doc):
+            return _stereo_camera(doc, str(probe.path), camera_name)
+        return _camera_doc(doc, str(probe.path))
     return _read_ros(probe, camera_name)
+
+
+def _looks_stereo(text: str) -> bool:
+    import re
+
+    return bool(re.search(r"^\s*(<)?(K1|M1|cameraMatrix1)\b", text, re.M)) and bool(
+        re.search(r"^\s*(<)?(K2|M2|cameraMatrix2)\b", text, re.M)
+    )
+
+
+def _stereo_keys(doc: Mapping[str, Any]) -> tuple[str, str] | None:
+    """The (camera matrix, distortion) key pattern of an OpenCV stereo file, if it is one:
+    ``K1 D1 K2 D2`` (stereoCalibrate's names in most scripts), ``M1 D1 M2 D2`` (OpenCV's
+    stereo_calib sample) or ``cameraMatrix1 distCoeffs1 …``."""
+    for k, dk in (("K", "D"), ("M", "D"), ("cameraMatrix", "distCoeffs")):
+        if all(f"{a}{i}" in doc for a in (k, dk) for i in (1, 2)):
+            return k, dk
+    return None
+
+
+def _stereo_camera(
+    doc: Mapping[str, Any], src: str, camera_name: str | None
+) -> tuple[CameraModel, dict[str, Any]]:
+    """One camera of an OpenCV stereo file (``--camera-name left|right``, or 1 | 2), with
+    ``R``, ``T`` (OpenCV: x₂ = R x₁ + T, so [R | T] is T_right_left) in the extras."""
+    keys = _stereo_keys(doc)
+    assert keys is not None
+    pick = {"left": 1, "1": 1, "cam0": 1, "right": 2, "2": 2, "cam1": 2}.get(
+        str(camera_name).lower()
+    )
+    if pick is None:
+        raise InputError(
+            f"{src}: an OpenCV stereo file holds two cameras; choose one with --camera-name left or right"
+        )
+    K = np.asarray(doc[f"{keys[0]}{pick}"], float)
+    D = np.asarray(doc[f"{keys[1]}{pick}"], float).ravel()
+    size = None
+    if "image_width" in doc and "image_height" in doc:
+        size = (int(doc["image_width"]), int(doc["image_height"]))
+    for key in ("imageSize", "image_size", "size"):
+        v = doc.get(key)
+        if v is not None and np.asarray(v).size == 2:
+            size = tuple(int(x) for x in np.asarray(v, float).ravel())
+    if size is None:
+        raise InputError(
+            f"{src}: the stereo file has no image size (image_width / image_height or imageSize); add it to the file"
+        )
+    n = D.size
+    model = {4: "plumb_bob", 5: "plumb_bob", 8: "rational", 12: "rational", 14: "rational"}.get(n)
+    if model is None:
+        raise InputError(
+            f"{src}: {keys[1]}{pick} has {n} coefficients (expected 4, 5, 8, 12 or 14)"
+        )
+    if n > 8 and np.any(np.abs(D[8:]) > 0):
+        raise InputError(
+            f"{src}: {keys[1]}{pick} uses the thin-prism / tilt terms (k > 8), which calibkit does not model"
+        )
+    dist = np.zeros(5 if model == "plumb_bob" else 8)
+    dist[: min(n, dist.size)] = D[: dist.size]
+    name = "left" if pick == 1 else "right"
+    try:
+        cam = CameraModel(K=K, dist=dist, model=model, width=size[0], height=size[1], name=name)
+    except InputError as exc:
+        raise InputError(f"{src}: {name} camera: {exc}") from None
+    extra: dict[str, Any] = {}
+    if "R" in doc and "T" in doc:
+        from calibkit.geometry import check_rotation, make_transform
+
+        R = check_rotation(np.asarray(doc["R"], float).reshape(3, 3), source=f"{src}: R")
+        extra["T_right_left"] = make_transform(R, np.asarray(doc["T"], float).ravel())
+    return cam, extra
 
 
 def _write_opencv(path: Path, camera: CameraModel, extra: dict[str, Any]) -> None:

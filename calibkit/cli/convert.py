@@ -17,6 +17,7 @@ Examples:
   calibkit convert camera.yaml cv.yaml --to opencv        # OpenCV FileStorage YAML
   calibkit convert rs.json camera.yaml                    # RealSense intrinsics -> ROS
   calibkit convert camchain.yaml cam1.yaml --camera-name cam1   # Kalibr -> ROS
+  calibkit convert stereo.yml right.yaml --camera-name right    # OpenCV K1 D1 K2 D2 R T
   calibkit convert camera.yaml camera.cameramodel         # ROS -> mrcal
   calibkit convert camera.yaml camchain.yaml --to kalibr --rostopic /cam0/image_raw
   calibkit convert poses.csv poses_T.csv --to matrix      # quaternion -> 4x4 rows
@@ -65,7 +66,7 @@ Examples:
 )
 @click.option(
     "--camera-name",
-    help="Which camera of a multi-camera file (Kalibr camchain: cam0, cam1, ...; ViSP: <name>).",
+    help="Which camera of a multi-camera file (Kalibr camchain: cam0, cam1, ...; OpenCV stereo: left, right; ViSP: <name>).",
 )
 @click.option(
     "--rostopic",
