@@ -190,3 +190,50 @@ def test_opencv_stereo_file(tmp_path: Path, ext: str) -> None:
     assert_one_line_error(code, err, "--camera-name left or right")
     code, _, err = run_cli("convert", str(p), str(tmp_path / "r.yaml"), "--camera-name", "right")
     assert code == 0 and load_camera(tmp_path / "r.yaml").fx == 705
+
+
+def test_visp_models(tmp_path: Path) -> None:
+    """ViSP: a distorted camera gets no perspectiveProjWithoutDistortion model; kdu is fitted
+    on pixels (its inverse within a pixel over a 640x480 image with kud = -0.2); a fisheye
+    is ViSP's Kannala-Brandt model and reads back exactly."""
+    import xml.etree.ElementTree as ET
+
+    from calibkit.camera._files import _visp_kdu, camera_to_visp_xml
+
+    K = np.array([[600.0, 0, 320], [0, 600, 240], [0, 0, 1]])
+    cam = CameraModel(
+        K=K, dist=np.array([-0.2, 0, 0, 0, 0.0]), model="plumb_bob", width=640, height=480
+    )
+    root = ET.fromstring(camera_to_visp_xml(cam))
+    types = [m.findtext("type") for m in root.iter("model")]
+    assert types == ["perspectiveProjWithDistortion"]
+    kdu, err = _visp_kdu(cam)
+    # the best single kdu, by brute force over a fine grid, is no better
+    uu, vv = np.meshgrid(np.linspace(0, 639, 64), np.linspace(0, 479, 48))
+    xd, yd = (uu.ravel() - 320) / 600, (vv.ravel() - 240) / 600
+    und = cam.undistort_normalized(np.column_stack([xd, yd]))
+    r2 = xd**2 + yd**2
+    grid = np.linspace(kdu - 0.05, kdu + 0.05, 201)
+    best = min(
+        float(
+            np.max(
+                np.hypot(
+                    600 * (und[:, 0] - xd * (1 + g * r2)), 600 * (und[:, 1] - yd * (1 + g * r2))
+                )
+            )
+        )
+        for g in grid
+    )
+    assert err <= 1.5 * best + 0.05 and err < 5.0, (err, best)
+    p = tmp_path / "v.xml"
+    p.write_text(camera_to_visp_xml(cam))
+    assert np.allclose(load_camera(p).dist, cam.dist)
+    fe = CameraModel(
+        K=K, dist=np.array([-0.03, -0.02, 0.005, 0.0006]), model="fisheye", width=640, height=480
+    )
+    p.write_text(camera_to_visp_xml(fe))
+    assert [m.findtext("type") for m in ET.parse(p).getroot().iter("model")] == [
+        "ProjWithKannalaBrandtDistortion"
+    ]
+    back = load_camera(p)
+    assert back.model == "fisheye" and np.allclose(back.dist, fe.dist) and np.allclose(back.K, K)

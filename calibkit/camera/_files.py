@@ -671,6 +671,7 @@ def camera_to_mrcal_text(cam: CameraModel) -> str:
 
 _VISP_WITH = "perspectiveProjWithDistortion"
 _VISP_WITHOUT = "perspectiveProjWithoutDistortion"
+_VISP_KB = "ProjWithKannalaBrandtDistortion"
 
 
 def is_visp_camera_xml(text: str) -> bool:
@@ -711,10 +712,10 @@ def camera_from_visp_xml(text: str, *, source: str, camera: str | None = None) -
     else:
         cam_el = cams[0]
     models = {(m.findtext("type") or "").strip(): m for m in cam_el.findall("model")}
-    m = models.get(_VISP_WITH) or models.get(_VISP_WITHOUT)
+    m = models.get(_VISP_KB) or models.get(_VISP_WITH) or models.get(_VISP_WITHOUT)
     if m is None:
         raise InputError(
-            f"{source}: no {_VISP_WITH} or {_VISP_WITHOUT} model (found: {', '.join(models) or 'none'})"
+            f"{source}: no {_VISP_KB}, {_VISP_WITH} or {_VISP_WITHOUT} model (found: {', '.join(models) or 'none'})"
         )
 
     def num(el: Any, tag: str, default: float | None = None) -> float:
@@ -734,48 +735,99 @@ def camera_from_visp_xml(text: str, *, source: str, camera: str | None = None) -
         raise InputError(
             f"{source}: image_width / image_height missing (the size the camera was calibrated at)"
         ) from None
-    kud = num(m, "kud", 0.0) if m is models.get(_VISP_WITH) else 0.0
     K = np.array(
         [[num(m, "px"), 0.0, num(m, "u0")], [0.0, num(m, "py"), num(m, "v0")], [0.0, 0.0, 1.0]]
     )
+    name = cam_el.findtext("name") or "camera"
+    if m is models.get(_VISP_KB):
+        # ViSP: θ_d = θ + k1 θ³ + k2 θ⁵ + k3 θ⁷ + k4 θ⁹ (vpMeterPixelConversion; k5 is not used)
+        k = [num(m, f"k{i}", 0.0) for i in range(1, 6)]
+        if k[4] != 0.0:
+            raise InputError(
+                f"{source}: <k5> = {k[4]:g}: ViSP's Kannala-Brandt projection does not use k5, and calibkit's fisheye model has k1..k4 only"
+            )
+        return CameraModel(K=K, dist=np.array(k[:4]), model="fisheye", width=w, height=h, name=name)
+    kud = num(m, "kud", 0.0) if m is models.get(_VISP_WITH) else 0.0
     return CameraModel(K=K, dist=np.array([kud, 0.0, 0.0, 0.0, 0.0]), model="plumb_bob", width=w, height=h,
-                       name=cam_el.findtext("name") or "camera")  # fmt: skip
+                       name=name)  # fmt: skip
+
+
+def _visp_kdu(cam: CameraModel) -> tuple[float, float]:
+    """ViSP's distorted→undistorted ``kdu`` (x_u = x_d (1 + kdu r_d²)) for a camera with
+    kud = k1 alone: the value whose inverse is off by the least, at worst, over the image
+    (least squares on the pixels as the start, then the minimax), and that error (px)."""
+    uu, vv = np.meshgrid(np.linspace(0, cam.width - 1, 64), np.linspace(0, cam.height - 1, 48))
+    xd = (uu.ravel() - cam.cx) / cam.fx
+    yd = (vv.ravel() - cam.cy) / cam.fy
+    und = cam.undistort_normalized(np.column_stack([xd, yd]))
+    ok = np.isfinite(und).all(axis=1)
+    xd, yd, xu, yu = xd[ok], yd[ok], und[ok, 0], und[ok, 1]
+    r2 = xd**2 + yd**2
+    # pixel residuals fx (x_u − x_d − kdu x_d r²), fy (…): linear in kdu
+    a = np.concatenate([cam.fx * xd * r2, cam.fy * yd * r2])
+    y = np.concatenate([cam.fx * (xu - xd), cam.fy * (yu - yd)])
+    k0 = float(a @ y / (a @ a)) if a @ a > 0 else 0.0
+    if not xd.size:
+        return k0, 0.0
+
+    def worst(k: float) -> float:
+        return float(
+            np.max(np.hypot(cam.fx * (xu - xd * (1 + k * r2)), cam.fy * (yu - yd * (1 + k * r2))))
+        )
+
+    # the largest error is convex in kdu (a max of norms of affine functions): minimise it
+    from scipy.optimize import minimize_scalar
+
+    span = 2 * abs(k0) + 0.1
+    res = minimize_scalar(
+        worst, bounds=(k0 - span, k0 + span), method="bounded", options={"xatol": 1e-9}
+    )
+    kdu = float(res.x) if worst(float(res.x)) < worst(k0) else k0
+    return kdu, worst(kdu)
 
 
 def camera_to_visp_xml(cam: CameraModel) -> str:
-    """ViSP camera XML with both models. Only plumb-bob with k1 alone (and fx, fy, cx, cy)
-    is representable; ``kdu`` (ViSP's distorted→undistorted approximation) is fitted by
-    least squares over the image. Anything else is refused with the reason."""
+    """ViSP camera XML (vpXmlParserCamera). A fisheye camera is written as ViSP's
+    ``ProjWithKannalaBrandtDistortion`` (θ_d = θ + k1 θ³ + … + k4 θ⁹, k5 = 0). Plumb-bob
+    with k1 alone is ``perspectiveProjWithDistortion`` (kud = k1; ``kdu``, ViSP's
+    distorted→undistorted approximation, the minimax fit on pixels, its largest error in a
+    comment);
+    ``perspectiveProjWithoutDistortion`` is written only for a camera without distortion
+    (with the same px, py, u0, v0 on raw images of a distorted camera it would be wrong at
+    the image borders). Anything else is refused with the reason."""
     from xml.sax.saxutils import escape
-
-    if cam.model != "plumb_bob" or np.any(np.abs(cam.dist[1:]) > 0):
-        raise InputError(
-            f"ViSP's perspectiveProjWithDistortion has one radial term (kud = k1); this {cam.model} camera has "
-            f"coefficients {np.round(cam.dist, 6).tolist()}: converting would change the projection"
-        )
-    kud = float(cam.dist[0])
-    kdu = 0.0
-    if kud != 0.0:
-        # distorted normalised radii over the image, undistorted radii from the exact model
-        uu, vv = np.meshgrid(np.linspace(0, cam.width - 1, 40), np.linspace(0, cam.height - 1, 30))
-        xd = (uu.ravel() - cam.cx) / cam.fx
-        yd = (vv.ravel() - cam.cy) / cam.fy
-        und = cam.undistort_normalized(np.column_stack([xd, yd]))
-        ok = np.isfinite(und).all(axis=1)
-        rd2 = (xd**2 + yd**2)[ok]
-        # ViSP: x_u = x_d (1 + kdu r_d²)  ->  least squares on x_u / x_d - 1 = kdu r_d²
-        ratio = np.linalg.norm(und[ok], axis=1) / np.maximum(np.sqrt(rd2), 1e-12) - 1.0
-        kdu = float(np.sum(ratio * rd2) / np.sum(rd2 * rd2))
 
     def model(t: str, extra: str) -> str:
         return (f"    <model>\n      <type>{t}</type>\n      <px>{cam.fx!r}</px>\n      <py>{cam.fy!r}</py>\n"
                 f"      <u0>{cam.cx!r}</u0>\n      <v0>{cam.cy!r}</v0>\n{extra}    </model>\n")  # fmt: skip
 
+    if cam.model == "fisheye":
+        k = "".join(
+            f"      <k{i + 1}>{float(v)!r}</k{i + 1}>\n" for i, v in enumerate(cam.dist[:4])
+        )
+        body = model(_VISP_KB, k + "      <k5>0.0</k5>\n")
+    elif cam.model != "plumb_bob" or np.any(np.abs(cam.dist[1:]) > 0):
+        raise InputError(
+            f"ViSP's perspectiveProjWithDistortion has one radial term (kud = k1); this {cam.model} camera has "
+            f"coefficients {np.round(cam.dist, 6).tolist()}: converting would change the projection"
+        )
+    elif cam.dist[0] == 0.0:
+        body = model(_VISP_WITHOUT, "") + model(
+            _VISP_WITH, "      <kud>0.0</kud>\n      <kdu>0.0</kdu>\n"
+        )
+    else:
+        kud = float(cam.dist[0])
+        kdu, err = _visp_kdu(cam)
+        body = (
+            f"    <!-- distorted camera (kud = {kud:.6g}): no {_VISP_WITHOUT} model, which on raw images "
+            f"would be off at the borders; kdu fitted on pixels (minimax), its inverse is off by at most {err:.2f} px "
+            "over the image -->\n"
+            + model(_VISP_WITH, f"      <kud>{kud!r}</kud>\n      <kdu>{kdu!r}</kdu>\n")
+        )
     return (
         '<?xml version="1.0"?>\n<root>\n  <!-- written by calibkit: ViSP vpXmlParserCamera format -->\n  <camera>\n'
         f"    <name>{escape(cam.name)}</name>\n    <image_width>{cam.width}</image_width>\n    <image_height>{cam.height}</image_height>\n"
-        + model(_VISP_WITHOUT, "")
-        + model(_VISP_WITH, f"      <kud>{kud!r}</kud>\n      <kdu>{kdu!r}</kdu>\n")
+        + body
         + "  </camera>\n</root>\n"
     )
 
