@@ -36,6 +36,7 @@ _SUBMODULES = (
     "imagefiles",
     "intrinsics",
     "io",
+    "kincal",
     "kinematics",
     "localize",
     "metrics",

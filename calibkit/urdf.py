@@ -31,7 +31,7 @@ import numpy as np
 
 from calibkit.errors import InputError
 
-__all__ = ["UrdfChain", "check_urdf", "mdh_parameters", "urdf_chain"]
+__all__ = ["UrdfChain", "check_urdf", "mdh_parameters", "table_to_urdf", "urdf_chain"]
 
 #: Tip links tried, in order, when none is named.
 TIP_NAMES = ("tool0", "flange", "ee_link", "link_eef", "end_effector", "panda_link8", "link8")
@@ -336,3 +336,63 @@ def mdh_parameters(
             )
         rows.append((a, alpha, d, theta))
     return rows, F[0], np.linalg.solve(F[-1], T_tip)
+
+
+def table_to_urdf(table: Any, *, name: str | None = None) -> str:
+    """A URDF of a robot table's serial chain (``base`` → ``link0`` … ``linkN`` →
+    ``flange`` [→ ``tool``]): the table in the modified convention gives each joint's origin
+    exactly (``RotX(α) TransX(a) RotZ(θ_offset) TransZ(d)``, axis z; the joint variable adds
+    to θ or d), fixed joints carry the base, flange and tool transforms. Kinematics only (no
+    inertia, no meshes); effort and velocity limits 0 (unknown)."""
+    import xml.etree.ElementTree as ET
+
+    from calibkit.geometry import euler_from_matrix
+
+    def mdh_link(a: float, alpha: float, d: float, theta: float) -> np.ndarray:
+        """RotX(α) · TransX(a) · RotZ(θ) · TransZ(d) (the kinematics module's, without
+        importing it: it imports this module)."""
+        ca, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+        return np.array([[ct, -st, 0, a], [st * ca, ct * ca, -sa, -sa * d],
+                         [st * sa, ct * sa, ca, ca * d], [0, 0, 0, 1.0]])  # fmt: skip
+
+    t = table.to_mdh()
+    robot = ET.Element("robot", name=name or t.name)
+
+    def origin(el: ET.Element, T: np.ndarray) -> None:
+        rpy = euler_from_matrix(T[:3, :3], "xyz", degrees=False)
+        ET.SubElement(el, "origin", xyz=" ".join(f"{v:.17g}" for v in T[:3, 3]),
+                      rpy=" ".join(f"{v:.17g}" for v in rpy))  # fmt: skip
+
+    links = ["base", "link0", *[f"link{i + 1}" for i in range(len(t.joints))], "flange"]
+    if t.T_ee_tool is not None:
+        links.append("tool")
+    for ln in links:
+        ET.SubElement(robot, "link", name=ln)
+
+    def joint(jname: str, kind: str, parent: str, child: str, T: np.ndarray, j: Any = None) -> None:
+        el = ET.SubElement(robot, "joint", name=jname, type=kind)
+        ET.SubElement(el, "parent", link=parent)
+        ET.SubElement(el, "child", link=child)
+        origin(el, T)
+        if j is not None:
+            ET.SubElement(el, "axis", xyz="0 0 1")
+            lim = {"effort": "0", "velocity": "0"}
+            if j.lower is not None and j.upper is not None:
+                lim |= {"lower": f"{j.lower:.17g}", "upper": f"{j.upper:.17g}"}
+            ET.SubElement(el, "limit", attrib=lim)
+
+    joint("base_to_link0", "fixed", "base", "link0", t.T_base_link0)
+    for i, j in enumerate(t.joints):
+        kind = (
+            "prismatic"
+            if j.type == "prismatic"
+            else ("revolute" if j.lower is not None else "continuous")
+        )
+        joint(
+            j.name, kind, f"link{i}", f"link{i + 1}", mdh_link(j.a, j.alpha, j.d, j.theta_offset), j
+        )
+    joint("flange_joint", "fixed", f"link{len(t.joints)}", "flange", t.T_flange)
+    if t.T_ee_tool is not None:
+        joint("tool_joint", "fixed", "flange", "tool", t.T_ee_tool)
+    ET.indent(robot, space="  ")
+    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"

@@ -926,3 +926,65 @@ def _imu_offset(
         return float(spec), None
     except ValueError:
         raise InputError(f"--imu-time-offset-s: expected seconds or 'auto', got {spec!r}") from None
+
+
+# --------------------------------------------------------------------------- kinematic calibration
+
+
+@dataclass(frozen=True, eq=False)
+class KinematicRun:
+    """``calibkit robot calibrate``: the robot, the stations used (ids), the hand-eye
+    result with the nominal table, the kinematic calibration and the held-out
+    board-position RMS (mm) with the nominal and the calibrated table (None without folds)."""
+
+    robot: Any
+    ids: tuple[str, ...]
+    handeye: Any
+    result: Any
+    heldout_mm: tuple[float, float] | None
+
+
+def calibrate_kinematics_from_files(
+    robot: str | os.PathLike[str],
+    joints: str | os.PathLike[str],
+    target_poses: str | os.PathLike[str],
+    *,
+    setup: str,
+    params: Sequence[str] | None = None,
+    folds: int = 5,
+) -> KinematicRun:
+    """Joint log + board poses (matched by id) → hand-eye with the nominal table, then the
+    table's row errors with X and Z (:func:`calibkit.kincal.calibrate_kinematics`) and the
+    k-fold held-out comparison."""
+    from calibkit.handeye import Station, calibrate_handeye
+    from calibkit.io import read_poses_csv
+    from calibkit.kincal import DELTA_NAMES, calibrate_kinematics, heldout_errors
+    from calibkit.kinematics import load_robot, read_joints_csv
+
+    r = load_robot(robot)
+    log = read_joints_csv(Path(joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints])
+    tp = read_poses_csv(target_poses, name="T_cam_target")
+    if log.ids is None or tp.ids is None:
+        raise InputError(
+            "kinematic calibration pairs joints and board poses by id: both files need an id column"
+        )
+    where = {i: k for k, i in enumerate(tp.ids)}
+    pairs = [(k, where[i]) for k, i in enumerate(log.ids) if i in where]
+    if len(pairs) < 12:
+        raise InputError(
+            f"{len(pairs)} stations have both joint values and a board pose; kinematic calibration needs "
+            "at least 12 (30-50 recommended)"
+        )
+    import numpy as np
+
+    Q = log.q[[a for a, _ in pairs]]
+    N = np.asarray(tp.T)[[b for _, b in pairs]]
+    ids = tuple(log.ids[a] for a, _ in pairs)
+    Tbe = r.fk_many(Q)
+    he = calibrate_handeye(
+        [Station(i, Tbe[k], N[k]) for k, i in enumerate(ids)], setup=setup, verify=False
+    )
+    X0, Z0 = he.camera_pose.T, he.target_pose.T
+    res = calibrate_kinematics(setup, r.table, Q, N, X0, Z0, params=params or DELTA_NAMES)
+    held = heldout_errors(setup, r.table, Q, N, X0, Z0, folds=folds) if folds >= 2 else None
+    return KinematicRun(r, ids, he, res, held)

@@ -337,19 +337,41 @@ Examples:
     help="Also write this many new stations of the same X and Z into verify/ (ids v00…), "
     "for calibkit handeye verify.",
 )
+@click.option(
+    "--kinematic-error",
+    type=click.Choice(["low", "typical", "high"]),
+    help="With --robot (poses, no --images): the arm's real table differs from the nominal one "
+    "(typical: joint offsets 0.1-0.5°, lengths 0.2-1 mm; plus encoder noise): writes joints.csv, "
+    "target_poses.csv and truth.yaml with the true row errors, for calibkit robot calibrate.",
+)
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @force_option
 @click.pass_obj
 def synth_handeye(
     obj, setup, out_dir, stations, regime, corrupt, render_images, camera_path, target_path,
-    robot_name, base_frame, tip_frame, distance_m, verify_stations, seed, force,
+    robot_name, base_frame, tip_frame, distance_m, verify_stations, kinematic_error, seed, force,
 ) -> None:  # fmt: skip
     """Write robot_poses.csv and target_poses.csv with a known X and Z (truth.yaml); with
-    --images, the station images instead of the board poses."""
+    --images, the station images instead of the board poses; with --kinematic-error, the
+    joint log of an arm whose real kinematics differ from its table."""
     from calibkit.io import atomic_dir
     from calibkit.synthetic import make_handeye_dataset
 
     rng = np.random.default_rng(seed)
+    if kinematic_error is not None:
+        if render_images or not robot_name:
+            raise InputError(
+                "--kinematic-error writes pose-level stations of a --robot (not with --images)"
+            )
+        from calibkit.synthetic.kinematic import make_kinematic_dataset
+
+        robot = resolve_robot(robot_name, base_frame, tip_frame)
+        with atomic_dir(out_dir, force=force) as tmp:
+            make_kinematic_dataset(tmp, robot, setup, stations, rng, level=kinematic_error,
+                                   provenance=obj.provenance([robot_file(robot_name)]))  # fmt: skip
+        obj.summary([f"wrote {stations} stations of {robot.name} with {kinematic_error} kinematic errors to {out_dir} "
+                     "(joints.csv, target_poses.csv, robot_poses.csv from the nominal table; truth in truth.yaml)"])  # fmt: skip
+        return
     if not render_images:
         extra = [n for n, v in (("--camera", camera_path), ("--target", target_path), ("--robot", robot_name), ("--base-frame", base_frame), ("--tip-frame", tip_frame), ("--distance-m", distance_m)) if v]  # fmt: skip
         if extra:

@@ -396,3 +396,81 @@ def robot_check(
     click.echo("check: " + ("PASS" if ok else "FAIL"))
     if not ok:
         raise click.exceptions.Exit(3)
+
+
+@robot.command(
+    "calibrate",
+    epilog="\b\nExamples:\n"
+    "  calibkit synth handeye --setup eye-in-hand --robot ur5e --kinematic-error typical --stations 40 --out data/kin\n"
+    "  calibkit robot calibrate ur5e --joints data/kin/joints.csv --target-poses data/kin/target_poses.csv \\\n"
+    "      --setup eye-in-hand -o ur5e_calibrated.yaml --urdf ur5e_calibrated.urdf",
+)
+@click.argument("name")
+@robot_frame_options
+@click.option("--joints", "joints_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="Joint log per station (q1_deg…, id).")  # fmt: skip
+@click.option("--target-poses", "target_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="T_cam_target per station (pose CSV with an id column), from calibkit handeye's board poses or your own.")  # fmt: skip
+@click.option("--setup", type=click.Choice(["eye-in-hand", "eye-to-hand"]), required=True)
+@click.option("--params", default="dtheta,dd,da,dalpha", show_default=True,
+              help="Which row errors to consider (comma list of dtheta, dd, da, dalpha).")  # fmt: skip
+@click.option("--folds", type=click.IntRange(0, 20), default=5, show_default=True,
+              help="k-fold held-out check of the absolute accuracy (0: skip).")  # fmt: skip
+@click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="Corrected robot table (YAML, kind: robot) with the identified errors and their 1σ.")  # fmt: skip
+@click.option("--urdf", "urdf_out", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also a URDF of the corrected chain (base → flange).")  # fmt: skip
+@click.pass_obj
+def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, setup, params, folds, out, urdf_out) -> None:  # fmt: skip
+    """Identify the arm's real DH / modified-DH row errors (joint offset, d, a, α) together
+    with the hand-eye transforms, from joint logs and board poses; only what the stations
+    can identify is reported (the rest is fixed, with the reason); held-out stations show
+    the absolute accuracy with the nominal and the calibrated table."""
+    from calibkit.render.files import kinematic_file_document
+    from calibkit.render.text import kinematic_lines
+    from calibkit.workflows import calibrate_kinematics_from_files
+
+    src = robot_file(name)
+    inputs = [src, joints_path, target_path]
+    plan = obj.outputs(inputs)
+    plan.file(out, suffixes=(".yaml", ".yml"), what="robot tables")
+    plan.file(urdf_out, suffixes=(".urdf",), what="URDF files")
+    robot = resolve_robot(name, base_frame, tip_frame)
+    run = calibrate_kinematics_from_files(
+        robot, joints_path, target_path, setup=setup,
+        params=[p.strip() for p in params.split(",") if p.strip()], folds=folds,
+    )  # fmt: skip
+    from calibkit.io import dump_yaml
+
+    with plan.writing() as outs:
+        outs.path(out).write_text(
+            dump_yaml(kinematic_file_document(run, provenance=obj.provenance(inputs)))
+        )
+        if urdf_out is not None:
+            from calibkit.urdf import table_to_urdf
+
+            outs.path(urdf_out).write_text(table_to_urdf(run.result.table))
+    obj.summary(kinematic_lines(run, out=out, urdf=urdf_out))
+
+
+@robot.command(
+    "export",
+    epilog="\b\nExample:\n  calibkit robot export ur5e_calibrated.yaml --to urdf -o ur5e_calibrated.urdf",
+)
+@click.argument("name")
+@robot_frame_options
+@click.option("--to", "to", type=click.Choice(["urdf"]), required=True)
+@click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path))
+@click.pass_obj
+def robot_export(obj, name, base_frame, tip_frame, to, out) -> None:
+    """Write a robot table (a shipped one, a table file, a calibrated table) as a URDF of
+    its serial chain (base → link0 … → flange [→ tool]), kinematics only."""
+    from calibkit.urdf import table_to_urdf
+
+    src = robot_file(name)
+    plan = obj.outputs([src])
+    plan.file(out, suffixes=(".urdf",), what="URDF files")
+    table = resolve_robot(name, base_frame, tip_frame).table
+    with plan.writing() as outs:
+        outs.path(out).write_text(table_to_urdf(table))
+    obj.summary([f"wrote {table.name} ({len(table.joints)} joints) as URDF to {out}"])

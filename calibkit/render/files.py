@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +19,9 @@ from calibkit.results import (
     LocalizationResult,
     Provenance,
 )
+
+if TYPE_CHECKING:
+    from calibkit.workflows import KinematicRun
 from calibkit.targets import TargetSpec
 
 __all__ = [
@@ -181,3 +185,59 @@ def write_fused_csv(path: str | os.PathLike[str], result: FusionResult) -> None:
 
     with atomic_path(path) as tmp:
         result.rows.round(7).to_csv(tmp, index=False)  # round() is much faster than float_format
+
+
+def kinematic_file_document(
+    run: KinematicRun, *, provenance: Provenance | None = None
+) -> dict[str, object]:
+    """The corrected robot table (``kind: robot``, loadable by every ``--robot``) with a
+    ``calibration`` block: the identified row errors with 1σ (deg / mm), the fixed ones with
+    the reason, residuals and held-out accuracy before / after, the hand-eye pair."""
+    import numpy as np
+
+    from calibkit.geometry import quat_xyzw_from_matrix
+
+    res = run.result
+    doc = res.table.to_dict(length_unit="m", angle_unit="rad")
+
+    def unit(k: str) -> tuple[str, float]:
+        return (
+            ("deg", float(np.degrees(1.0))) if k.endswith(("dtheta", "dalpha")) else ("mm", 1000.0)
+        )
+
+    ident = {}
+    for k, v in res.deltas.items():
+        u, f = unit(k)
+        ident[k] = {f"value_{u}": v * f, f"sigma_{u}": res.sigma[k] * f}
+
+    def tf(T: np.ndarray) -> dict[str, object]:
+        return {
+            "translation_m": T[:3, 3].tolist(),
+            "quaternion_xyzw": quat_xyzw_from_matrix(T[:3, :3]).tolist(),
+        }
+
+    xn, zn = (
+        ("T_ee_cam", "T_base_target")
+        if res.setup == "eye-in-hand"
+        else ("T_base_cam", "T_ee_target")
+    )
+    doc["calibration"] = {
+        "method": "calibkit kinematic calibration: row errors identified with X and Z (errors-in-variables "
+        "Gauss-Newton on board poses), identifiability by Gram-Schmidt on the Jacobian",
+        "nominal_table": run.robot.name,
+        "setup": res.setup,
+        "stations": list(run.ids),
+        "identified": ident,
+        "fixed": dict(res.fixed),
+        "condition_number": res.condition,
+        "residual_rms_nominal": {"translation_mm": res.rms_nominal[0], "rotation_deg": res.rms_nominal[1]},
+        "residual_rms_calibrated": {"translation_mm": res.rms_calibrated[0], "rotation_deg": res.rms_calibrated[1]},
+        "heldout_board_position_rms_mm": None if run.heldout_mm is None else
+        {"nominal_table": run.heldout_mm[0], "calibrated_table": run.heldout_mm[1]},
+        "noise": dict(res.noise),
+        xn: tf(res.X),
+        zn: tf(res.Z),
+        "warnings": list(res.warnings),
+    }  # fmt: skip
+    doc.update(provenance or {})
+    return doc

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from calibkit.detect import DetectionResult
 from calibkit.results import (
@@ -16,6 +17,9 @@ from calibkit.results import (
     IntrinsicsResult,
     LocalizationResult,
 )
+
+if TYPE_CHECKING:
+    from calibkit.workflows import KinematicRun
 
 #: Where an output went (printed as given).
 Where = str | os.PathLike[str]
@@ -259,4 +263,34 @@ def fusion_lines(result: FusionResult, *, out: Where, report_dir: Where | None =
             )
     if report_dir is not None:
         lines.append(f"report: {Path(report_dir) / 'report.html'}")
+    return lines
+
+
+def kinematic_lines(run: KinematicRun, *, out: Where, urdf: Where | None = None) -> list[str]:
+    """Summary of a kinematic calibration: identified errors with 1σ, what was fixed and
+    why, residuals and held-out accuracy before / after."""
+    import numpy as np
+
+    res = run.result
+    lines = [
+        f"{run.robot.name}, {res.setup}: {len(run.ids)} stations; {len(res.deltas)} row errors identified "
+        f"with X and Z (condition {res.condition:.0f}), {len(res.fixed)} fixed"
+    ]
+    for k, v in res.deltas.items():
+        ang = k.endswith(("dtheta", "dalpha"))
+        f, u = (float(np.degrees(1.0)), "deg") if ang else (1000.0, "mm")
+        lines.append(f"  {k:24s} {v * f:+9.4f} ± {res.sigma[k] * f:.4f} {u}")
+    for k, why in res.fixed.items():
+        lines.append(f"  {k:24s} fixed: {why}")
+    lines.append(
+        f"  station residual RMS: nominal table {res.rms_nominal[0]:.2f} mm / {res.rms_nominal[1]:.3f} deg -> "
+        f"calibrated {res.rms_calibrated[0]:.2f} mm / {res.rms_calibrated[1]:.3f} deg"
+    )
+    if run.heldout_mm is not None:
+        lines.append(
+            f"  held-out board position RMS: nominal table (hand-eye only) {run.heldout_mm[0]:.2f} mm -> "
+            f"calibrated {run.heldout_mm[1]:.2f} mm"
+        )
+    lines += [f"  WARNING: {w}" for w in res.warnings]
+    lines.append(f"wrote {out}" + (f" and {urdf}" if urdf else ""))
     return lines

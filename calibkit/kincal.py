@@ -1,0 +1,419 @@
+"""Kinematic calibration: the arm's real DH / modified-DH parameters identified together with
+the hand-eye transforms, from the stations a hand-eye calibration records (joint values +
+board pose per station).
+
+Unknowns: X and Z (the hand-eye pair, as small motions of a hand-eye solution with the
+nominal table) and, per joint, the errors ``Δθ`` (offset), ``Δd``, ``Δa``, ``Δα`` of its
+row. Residuals: per station the rotation vector (rad) and translation (m) of the measured
+board pose against the one predicted through the chain ``X⁻¹ · FK(q; table + Δ)⁻¹ · Z``
+(eye-in-hand; eye-to-hand with ``FK⁻¹``), weighted by 1/σ of each group, the two σ
+re-estimated from the residuals. Jacobians: central differences on a vectorised FK.
+
+**Identifiability first.** At the start (nominal table, hand-eye X and Z) the weighted
+Jacobian's columns are taken in order — X and Z first, then every joint's Δθ, Δd, Δa, Δα —
+and a parameter is kept only if its column adds a direction the kept ones do not span
+(Gram–Schmidt residual above 1e-6 of its norm): structural dependencies (the base joint's
+Δd and Δθ absorbed by Z for eye-in-hand, the last joint's by X, consecutive parallel axes'
+Δd with each other) are fixed at nominal with the parameter that absorbs them named. Of the
+rest, a parameter whose 1σ would exceed what the stations can resolve (0.2° or 2 mm) is
+also fixed (pose advice: the stations do not excite it). Never is a parameter reported
+that the data cannot see.
+
+Not modelled: Hayati's β for near-parallel consecutive axes (the DH a/d of such pairs are
+ill-conditioned: the identifiability test fixes them instead), joint compliance, gear
+backlash.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from calibkit.errors import DegenerateError, InputError
+from calibkit.geometry import invert_transform, rotvec_from_matrix, transform_from_rotvec
+
+__all__ = [
+    "DELTA_NAMES",
+    "KinematicCalibration",
+    "calibrate_kinematics",
+    "fk_with_deltas",
+    "heldout_errors",
+]
+
+#: The four errors per joint row, in this order (rad, m, m, rad).
+DELTA_NAMES = ("dtheta", "dd", "da", "dalpha")
+#: Resolution limits: a parameter whose 1σ exceeds these is not identified by the stations.
+MAX_SIGMA = {"dtheta": np.radians(0.2), "dd": 2e-3, "da": 2e-3, "dalpha": np.radians(0.2)}
+
+
+def fk_with_deltas(table: Any, delta: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """``T_base_ee`` (n, 4, 4) of the table with row errors ``delta`` (n_joints, 4:
+    Δθ, Δd, Δa, Δα) at joint values ``Q`` (n, n_joints), vectorised over the stations."""
+    Q = np.atleast_2d(np.asarray(Q, float))
+    n = len(Q)
+    T = np.broadcast_to(table.T_base_link0, (n, 4, 4)).copy()
+    for i, j in enumerate(table.joints):
+        dth, dd, da, dal = delta[i]
+        prism = j.type == "prismatic"
+        th = j.theta_offset + dth + (0.0 if prism else Q[:, i])
+        d = j.d + dd + (Q[:, i] if prism else 0.0)
+        a, al = j.a + da, j.alpha + dal
+        ct, st = np.cos(th) * np.ones(n), np.sin(th) * np.ones(n)
+        ca, sa = np.cos(al), np.sin(al)
+        A = np.zeros((n, 4, 4))
+        A[:, 3, 3] = 1.0
+        if table.convention == "dh":
+            A[:, 0, 0], A[:, 0, 1], A[:, 0, 2], A[:, 0, 3] = ct, -st * ca, st * sa, a * ct
+            A[:, 1, 0], A[:, 1, 1], A[:, 1, 2], A[:, 1, 3] = st, ct * ca, -ct * sa, a * st
+            A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = sa, ca, d
+        else:
+            A[:, 0, 0], A[:, 0, 1], A[:, 0, 3] = ct, -st, a
+            A[:, 1, 0], A[:, 1, 1], A[:, 1, 2], A[:, 1, 3] = st * ca, ct * ca, -sa, -sa * d
+            A[:, 2, 0], A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = st * sa, ct * sa, ca, ca * d
+        T = T @ A
+    return T @ table.T_flange
+
+
+@dataclass(frozen=True)
+class KinematicCalibration:
+    """The result: the corrected table, the identified errors with 1σ (``deltas`` /
+    ``sigma`` by ``jointname.dtheta`` etc., SI), the fixed parameters with the reason, X and
+    Z, the Jacobian's condition number over the identified set, the station residual RMS
+    (mm, deg) with the nominal table and with the calibrated one, and the noise levels."""
+
+    table: Any
+    setup: str
+    X: np.ndarray
+    Z: np.ndarray
+    deltas: dict[str, float]
+    sigma: dict[str, float]
+    fixed: dict[str, str]
+    condition: float
+    rms_nominal: tuple[float, float]
+    rms_calibrated: tuple[float, float]
+    noise: dict[str, float] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+
+
+class _Problem:
+    def __init__(
+        self, setup: str, table: Any, Q: np.ndarray, N: np.ndarray, X0: np.ndarray, Z0: np.ndarray
+    ):
+        self.setup, self.table, self.Q, self.N, self.X0, self.Z0 = setup, table, Q, N, X0, Z0
+        self.nj = len(table.joints)
+        self.n_par = 12 + 4 * self.nj
+
+    def split(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (
+            self.X0 @ transform_from_rotvec(p[0:3], p[3:6]),
+            self.Z0 @ transform_from_rotvec(p[6:9], p[9:12]),
+            p[12:].reshape(self.nj, 4),
+        )
+
+    def residuals(self, p: np.ndarray) -> np.ndarray:
+        """(n, 6): rotation vector (rad) and translation (m) of N_pred⁻¹ · N."""
+        X, Z, delta = self.split(p)
+        M = fk_with_deltas(self.table, delta, self.Q)
+        if self.setup == "eye-to-hand":
+            M = invert_transform(M)
+        E = invert_transform(invert_transform(X) @ invert_transform(M) @ Z) @ self.N
+        return np.concatenate([rotvec_from_matrix(E[:, :3, :3]), E[:, :3, 3]], axis=1)
+
+    def jacobian(self, p: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """d residuals / d p[cols], (6n, len(cols)), by central differences."""
+        J = np.empty((6 * len(self.N), len(cols)))
+        for k, c in enumerate(cols):
+            h = 1e-7
+            e = np.zeros_like(p)
+            e[c] = h
+            J[:, k] = ((self.residuals(p + e) - self.residuals(p - e)) / (2 * h)).ravel()
+        return J
+
+
+def _weights(r: np.ndarray, sig: tuple[float, float]) -> np.ndarray:
+    return np.tile(np.repeat([1 / sig[0], 1 / sig[1]], 3), len(r))
+
+
+def _names(table: Any) -> list[str]:
+    return [
+        "X.rx",
+        "X.ry",
+        "X.rz",
+        "X.tx",
+        "X.ty",
+        "X.tz",
+        "Z.rx",
+        "Z.ry",
+        "Z.rz",
+        "Z.tx",
+        "Z.ty",
+        "Z.tz",
+    ] + [f"{j.name}.{d}" for j in table.joints for d in DELTA_NAMES]
+
+
+def _identifiable(
+    prob: _Problem, p: np.ndarray, sig: tuple[float, float], wanted: Sequence[int]
+) -> tuple[list[int], dict[int, str], float]:
+    """The identifiable parameters (X, Z always), the fixed ones with the reason, and the
+    condition number of the kept, column-scaled Jacobian (module docstring)."""
+    names = _names(prob.table)
+    J = prob.jacobian(p, np.arange(prob.n_par)) * _weights(prob.residuals(p), sig)[:, None]
+    norms = np.linalg.norm(J, axis=0)
+    keep = list(range(12))
+    fixed: dict[int, str] = {}
+    Qb = np.linalg.qr(J[:, keep] / np.maximum(norms[keep], 1e-300))[0]
+    for c in range(12, prob.n_par):
+        if c not in wanted:
+            fixed[c] = "not asked for"
+            continue
+        if norms[c] < 1e-12:
+            fixed[c] = "no effect on any station (the stations do not move it)"
+            continue
+        v = J[:, c] / norms[c]
+        res = v - Qb @ (Qb.T @ v)
+        if np.linalg.norm(res) < 1e-6:
+            # which kept parameters absorb it: the largest coefficients of its projection
+            coef, *_ = np.linalg.lstsq(J[:, keep] / np.maximum(norms[keep], 1e-300), v, rcond=None)
+            top = [names[keep[i]] for i in np.argsort(-np.abs(coef))[:2] if abs(coef[i]) > 0.05]
+            owner = sorted({t.split(".")[0] if t[0] in "XZ" else t for t in top})
+            fixed[c] = "not identifiable: absorbed by " + " and ".join(owner)
+            continue
+        keep.append(c)
+        Qb = np.column_stack([Qb, res / np.linalg.norm(res)])
+    Js = J[:, keep] / np.maximum(norms[keep], 1e-300)
+    s = np.linalg.svd(Js, compute_uv=False)
+    return keep, fixed, float(s[0] / s[-1])
+
+
+def _solve(
+    prob: _Problem, p: np.ndarray, cols: list[int], sig: tuple[float, float], iters: int = 20
+) -> np.ndarray:
+    """Gauss–Newton with Levenberg damping on the parameters ``cols``."""
+    lam = 1e-6
+    cols_a = np.asarray(cols)
+
+    def cost(q: np.ndarray) -> float:
+        r = prob.residuals(q)
+        return float(np.sum((r.ravel() * _weights(r, sig)) ** 2))
+
+    c0 = cost(p)
+    for _ in range(iters):
+        r = prob.residuals(p)
+        w = _weights(r, sig)
+        J = prob.jacobian(p, cols_a) * w[:, None]
+        g = J.T @ (r.ravel() * w)
+        H = J.T @ J
+        while True:
+            try:
+                step = -np.linalg.solve(H + lam * np.diag(np.diag(H)), g)
+            except np.linalg.LinAlgError:
+                lam *= 10
+                continue
+            q = p.copy()
+            q[cols_a] += step
+            c1 = cost(q)
+            if c1 <= c0 or lam > 1e6:
+                break
+            lam *= 10
+        if c1 > c0:
+            break
+        gain, p, c0 = c0 - c1, q, c1
+        lam = max(lam / 10, 1e-9)
+        if gain < 1e-10 * c0:
+            break
+    return p
+
+
+def _sigmas(
+    prob: _Problem, p: np.ndarray, cols: list[int], sig: tuple[float, float]
+) -> tuple[tuple[float, float], np.ndarray]:
+    """Noise levels re-estimated from the residuals (per group, over its share of the
+    redundancy) and the covariance of the parameters ``cols``."""
+    r = prob.residuals(p)
+    w = _weights(r, sig)
+    J = prob.jacobian(p, np.asarray(cols)) * w[:, None]
+    cov = np.linalg.pinv(J.T @ J)
+    h = np.einsum("ij,jk,ik->i", J, cov, J).reshape(-1, 6)
+    new = []
+    for g, s in ((slice(0, 3), sig[0]), (slice(3, 6), sig[1])):
+        red = float(np.sum(1 - h[:, g]))
+        new.append(s * np.sqrt(float(np.sum((r[:, g] / s) ** 2)) / max(red, 0.5)))
+    return (max(new[0], 1e-7), max(new[1], 1e-7)), cov
+
+
+def calibrate_kinematics(
+    setup: str,
+    table: Any,
+    Q: np.ndarray,
+    T_cam_target: np.ndarray,
+    X0: np.ndarray,
+    Z0: np.ndarray,
+    *,
+    params: Sequence[str] = DELTA_NAMES,
+) -> KinematicCalibration:
+    """Identify the table's row errors with X and Z (module docstring). ``Q`` (n, n_joints)
+    rad / m, ``T_cam_target`` (n, 4, 4), X0 / Z0 a hand-eye solution with the nominal
+    table; ``params``: which of :data:`DELTA_NAMES` to consider."""
+    Q = np.asarray(Q, float)
+    N = np.asarray(T_cam_target, float)
+    nj = len(table.joints)
+    if Q.shape != (len(N), nj):
+        raise InputError(
+            f"joint values {Q.shape} do not match {len(N)} stations of a {nj}-joint robot"
+        )
+    prob = _Problem(setup, table, Q, N, X0, Z0)
+    bad = [x for x in params if x not in DELTA_NAMES]
+    if bad:
+        raise InputError(
+            f"unknown kinematic parameter(s) {', '.join(bad)}; use {', '.join(DELTA_NAMES)}"
+        )
+    wanted = [12 + 4 * i + DELTA_NAMES.index(x) for i in range(nj) for x in params]
+    p = np.zeros(prob.n_par)
+    sig = (np.radians(0.05), 0.5e-3)
+    # hand-eye with the nominal table first: the reference and the start
+    he = list(range(12))
+    for _ in range(3):
+        p = _solve(prob, p, he, sig)
+        sig, _ = _sigmas(prob, p, he, sig)
+    r0 = prob.residuals(p)
+    rms_nom = (
+        1000 * float(np.sqrt(np.mean(np.sum(r0[:, 3:] ** 2, axis=1)))),
+        float(np.degrees(np.sqrt(np.mean(np.sum(r0[:, :3] ** 2, axis=1))))),
+    )
+    keep, fixed, cond = _identifiable(prob, p, sig, wanted)
+    if 6 * len(N) <= len(keep) + 6:
+        raise DegenerateError(
+            f"{len(N)} stations cannot identify {len(keep) - 12} kinematic parameters with X and Z: record more stations"
+        )
+    names = _names(table)
+    for _round in range(3):  # identify, drop what the stations cannot resolve, repeat
+        for _ in range(3):
+            p = _solve(prob, p, keep, sig)
+            sig, cov = _sigmas(prob, p, keep, sig)
+        std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        weak = [
+            c for k, c in enumerate(keep) if c >= 12 and std[k] > MAX_SIGMA[names[c].split(".")[1]]
+        ]
+        if not weak:
+            break
+        for c in weak:
+            kind = names[c].split(".")[1]
+            unit = "deg" if kind in ("dtheta", "dalpha") else "mm"
+            s = np.degrees(std[keep.index(c)]) if unit == "deg" else 1000 * std[keep.index(c)]
+            fixed[c] = (
+                f"not resolved by these stations (1σ would be {s:.2g} {unit}): vary the joints more"
+            )
+            p[c] = 0.0
+        keep = [c for c in keep if c not in weak]
+    r1 = prob.residuals(p)
+    rms_cal = (
+        1000 * float(np.sqrt(np.mean(np.sum(r1[:, 3:] ** 2, axis=1)))),
+        float(np.degrees(np.sqrt(np.mean(np.sum(r1[:, :3] ** 2, axis=1))))),
+    )
+    X, Z, delta = prob.split(p)
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    deltas = {names[c]: float(p[c]) for c in keep if c >= 12}
+    sigma = {names[c]: float(std[k]) for k, c in enumerate(keep) if c >= 12}
+    _, _, cond = _identifiable(prob, p, sig, [c for c in keep if c >= 12])
+    warnings = []
+    asked = [c for c in wanted if c not in fixed or fixed[c] != "not asked for"]
+    unresolved = [names[c] for c, why in fixed.items() if why.startswith("not resolved")]
+    if unresolved:
+        warnings.append(
+            f"{len(unresolved)} of {len(asked)} kinematic parameters not resolved by these stations ({', '.join(unresolved[:6])}{'…' if len(unresolved) > 6 else ''}): record stations that move those joints over more of their range"
+        )
+    return KinematicCalibration(
+        table=corrected_table(table, delta), setup=setup, X=X, Z=Z, deltas=deltas, sigma=sigma,
+        fixed={names[c]: why for c, why in sorted(fixed.items()) if why != "not asked for"},
+        condition=cond, rms_nominal=rms_nom, rms_calibrated=rms_cal,
+        noise={"sigma_rot_deg": float(np.degrees(sig[0])), "sigma_trans_mm": 1000 * sig[1]},
+        warnings=tuple(warnings),
+    )  # fmt: skip
+
+
+def corrected_table(table: Any, delta: np.ndarray) -> Any:
+    """The table with its row errors applied (same convention, base and flange)."""
+    joints = tuple(
+        replace(j, theta_offset=j.theta_offset + dth, d=j.d + dd, a=j.a + da, alpha=j.alpha + dal)
+        for j, (dth, dd, da, dal) in zip(table.joints, delta, strict=True)
+    )
+    return replace(
+        table,
+        joints=joints,
+        source=f"{table.source} — calibrated by calibkit (kinematic calibration)".strip(" —"),
+    )
+
+
+def heldout_errors(
+    setup: str,
+    table: Any,
+    Q: np.ndarray,
+    N: np.ndarray,
+    X0: np.ndarray,
+    Z0: np.ndarray,
+    *,
+    folds: int = 5,
+) -> tuple[float, float]:
+    """k-fold held-out board-position error (RMS, mm): each fold's stations predicted
+    through the chain fitted on the others, with the nominal table (hand-eye only) and with
+    the calibrated table."""
+    n = len(N)
+    idx = np.arange(n)
+    e_nom: list[float] = []
+    e_cal: list[float] = []
+    for f in range(folds):
+        test, train = idx[idx % folds == f], idx[idx % folds != f]
+        if len(test) == 0:
+            continue
+        res = calibrate_kinematics(setup, table, Q[train], N[train], X0, Z0)
+        he = _Problem(setup, table, Q[train], N[train], X0, Z0)
+        p = np.zeros(he.n_par)
+        sig = (np.radians(0.05), 0.5e-3)
+        for _ in range(3):
+            p = _solve(he, p, list(range(12)), sig)
+            sig, _ = _sigmas(he, p, list(range(12)), sig)
+        Xn, Zn, _ = he.split(p)
+        for (X, Z, tab), out in (((Xn, Zn, table), e_nom), ((res.X, res.Z, res.table), e_cal)):
+            t = _Problem(setup, tab, Q[test], N[test], X, Z)
+            r = t.residuals(np.zeros(t.n_par))
+            out.extend(1000 * np.linalg.norm(r[:, 3:], axis=1))
+    return float(np.sqrt(np.mean(np.square(e_nom)))), float(np.sqrt(np.mean(np.square(e_cal))))
+
+
+def effective_truth(
+    setup: str,
+    table: Any,
+    Q: np.ndarray,
+    N: np.ndarray,
+    X0: np.ndarray,
+    Z0: np.ndarray,
+    X: np.ndarray,
+    Z: np.ndarray,
+    delta: np.ndarray,
+    identified: Sequence[str],
+) -> dict[str, float]:
+    """What the identified parameters should come out as when the arm's true errors are
+    ``delta`` and the true hand-eye pair X, Z: the true values of the kept parameters plus
+    the fixed ones expressed in them (J_fixed = J_kept C, linearised at the truth) — an
+    identified Δd that absorbs its parallel neighbours' is compared with their sum."""
+    prob = _Problem(setup, table, Q, N, X0, Z0)
+    dX, dZ = invert_transform(X0) @ X, invert_transform(Z0) @ Z
+    p_true = np.concatenate(
+        [
+            rotvec_from_matrix(dX[:3, :3]),
+            dX[:3, 3],
+            rotvec_from_matrix(dZ[:3, :3]),
+            dZ[:3, 3],
+            np.asarray(delta).ravel(),
+        ]
+    )
+    names = _names(table)
+    kept = list(range(12)) + [names.index(k) for k in identified]
+    fixed = [c for c in range(prob.n_par) if c not in kept]
+    J = prob.jacobian(p_true, np.arange(prob.n_par))
+    C, *_ = np.linalg.lstsq(J[:, kept], J[:, fixed], rcond=None)
+    eff = p_true[kept] + C @ p_true[fixed]
+    return {k: float(v) for k, v in zip(identified, eff[12:], strict=True)}
