@@ -72,10 +72,12 @@ Examples:
 )
 @click.option(
     "--radius-mm",
+    "--object-radius-mm",
+    "radius_mm",
     type=Real(min=0, min_open=True, max=1000),
     default=37.5,
     show_default=True,
-    help="Object radius prior for --method sphere.",
+    help="Object radius prior for --method sphere (the fit holds within ±30 % of the true radius).",
 )
 @click.option(
     "--min-valid-ratio",

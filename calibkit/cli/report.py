@@ -261,10 +261,12 @@ Examples:
 )
 @click.option(
     "--radius-mm",
+    "--object-radius-mm",
+    "radius_mm",
     type=Real(min=0, min_open=True, max=1000),
     default=37.5,
     show_default=True,
-    help="Object radius prior (sphere).",
+    help="Object radius prior (sphere; holds within ±30 % of the true radius).",
 )
 @estimator_options
 @box_filter_options
