@@ -947,15 +947,21 @@ class KinematicRun:
 def calibrate_kinematics_from_files(
     robot: str | os.PathLike[str],
     joints: str | os.PathLike[str],
-    target_poses: str | os.PathLike[str],
+    target_poses: str | os.PathLike[str] | None = None,
     *,
     setup: str,
+    images: Any = None,
+    camera: Any = None,
+    target: Any = None,
     params: Sequence[str] | None = None,
     folds: int = 5,
 ) -> KinematicRun:
-    """Joint log + board poses (matched by id) → hand-eye with the nominal table, then the
+    """Joint log + board poses (a pose CSV, or detected in ``images`` with ``camera`` and
+    ``target``; matched by id = image stem) → hand-eye with the nominal table, then the
     table's row errors with X and Z (:func:`calibkit.kincal.calibrate_kinematics`) and the
     k-fold held-out comparison."""
+    import numpy as np
+
     from calibkit.handeye import Station, calibrate_handeye
     from calibkit.io import read_poses_csv
     from calibkit.kincal import DELTA_NAMES, calibrate_kinematics, heldout_errors
@@ -963,7 +969,25 @@ def calibrate_kinematics_from_files(
 
     r = load_robot(robot)
     log = read_joints_csv(Path(joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints])
-    tp = read_poses_csv(target_poses, name="T_cam_target")
+    if (target_poses is None) == (images is None):
+        raise InputError(
+            "give the board poses as --target-poses, or --images with --camera and --target"
+        )
+    if images is not None:
+        from calibkit.handeye import board_poses_from_images
+
+        if camera is None or target is None:
+            raise InputError("--images needs --camera and --target")
+        bp = board_poses_from_images(images, camera, target)
+        ids_ = tuple(sorted(bp.poses))
+        from calibkit.io import PoseTable
+
+        tp = PoseTable(
+            np.array([bp.poses[i] for i in ids_]).reshape(-1, 4, 4), ids_, "T_cam_target"
+        )
+    else:
+        assert target_poses is not None
+        tp = read_poses_csv(target_poses, name="T_cam_target")
     if log.ids is None or tp.ids is None:
         raise InputError(
             "kinematic calibration pairs joints and board poses by id: both files need an id column"
@@ -975,8 +999,6 @@ def calibrate_kinematics_from_files(
             f"{len(pairs)} stations have both joint values and a board pose; kinematic calibration needs "
             "at least 12 (30-50 recommended)"
         )
-    import numpy as np
-
     Q = log.q[[a for a, _ in pairs]]
     N = np.asarray(tp.T)[[b for _, b in pairs]]
     ids = tuple(log.ids[a] for a, _ in pairs)

@@ -409,8 +409,23 @@ def robot_check(
 @robot_frame_options
 @click.option("--joints", "joints_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="Joint log per station (q1_deg…, id).")  # fmt: skip
-@click.option("--target-poses", "target_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
-              help="T_cam_target per station (pose CSV with an id column), from calibkit handeye's board poses or your own.")  # fmt: skip
+@click.option("--target-poses", "target_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="T_cam_target per station (pose CSV with an id column).")  # fmt: skip
+@click.option(
+    "--images", help="Board images per station instead (folder or glob; image stem = station id)."
+)
+@click.option(
+    "--camera",
+    "camera_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Camera file (with --images).",
+)
+@click.option(
+    "--target",
+    "board_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Target spec (with --images).",
+)
 @click.option("--setup", type=click.Choice(["eye-in-hand", "eye-to-hand"]), required=True)
 @click.option("--params", default="dtheta,dd,da,dalpha", show_default=True,
               help="Which row errors to consider (comma list of dtheta, dd, da, dalpha).")  # fmt: skip
@@ -421,7 +436,7 @@ def robot_check(
 @click.option("--urdf", "urdf_out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also a URDF of the corrected chain (base → flange).")  # fmt: skip
 @click.pass_obj
-def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, setup, params, folds, out, urdf_out) -> None:  # fmt: skip
+def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, images, camera_path, board_path, setup, params, folds, out, urdf_out) -> None:  # fmt: skip
     """Identify the arm's real DH / modified-DH row errors (joint offset, d, a, α) together
     with the hand-eye transforms, from joint logs and board poses; only what the stations
     can identify is reported (the rest is fixed, with the reason); held-out stations show
@@ -431,13 +446,13 @@ def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, 
     from calibkit.workflows import calibrate_kinematics_from_files
 
     src = robot_file(name)
-    inputs = [src, joints_path, target_path]
+    inputs = [src, joints_path, target_path, camera_path, board_path]
     plan = obj.outputs(inputs)
     plan.file(out, suffixes=(".yaml", ".yml"), what="robot tables")
     plan.file(urdf_out, suffixes=(".urdf",), what="URDF files")
     robot = resolve_robot(name, base_frame, tip_frame)
     run = calibrate_kinematics_from_files(
-        robot, joints_path, target_path, setup=setup,
+        robot, joints_path, target_path, setup=setup, images=images, camera=camera_path, target=board_path,
         params=[p.strip() for p in params.split(",") if p.strip()], folds=folds,
     )  # fmt: skip
     from calibkit.io import dump_yaml

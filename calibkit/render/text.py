@@ -282,6 +282,15 @@ def kinematic_lines(run: KinematicRun, *, out: Where, urdf: Where | None = None)
         lines.append(f"  {k:24s} {v * f:+9.4f} ± {res.sigma[k] * f:.4f} {u}")
     for k, why in res.fixed.items():
         lines.append(f"  {k:24s} fixed: {why}")
+    sig = [k for k, v in res.deltas.items() if abs(v) > 3 * res.sigma[k]]
+    lines.append(
+        f"  {len(sig)} of {len(res.deltas)} identified errors beyond 3σ"
+        + (
+            ""
+            if sig
+            else ": the nominal table fits these stations (no significant kinematic error)"
+        )
+    )
     lines.append(
         f"  station residual RMS: nominal table {res.rms_nominal[0]:.2f} mm / {res.rms_nominal[1]:.3f} deg -> "
         f"calibrated {res.rms_calibrated[0]:.2f} mm / {res.rms_calibrated[1]:.3f} deg"
