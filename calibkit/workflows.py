@@ -107,9 +107,11 @@ def convert_file(
     part: str | None = None,
     provenance: dict[str, Any] | None = None,
     rostopic: str | None = None,
+    ids: str | os.PathLike[str] | None = None,
 ) -> Conversion:
     """Convert a camera file or a pose file between formats (``calibkit convert``).
-    ``rostopic``: the image topic a Kalibr camchain names (default ``/cam0/image_raw``).
+    ``rostopic``: the image topic a Kalibr camchain names (default ``/cam0/image_raw``);
+    ``ids``: a text file of one id per pose (e.g. the image stems), for pose files without ids.
 
     ``from_`` / ``to`` name formats of either family (default: detected from suffix and
     content); ``to`` may also be a pose-CSV form (``quat``, ``matrix``, ``euler``).
@@ -137,6 +139,8 @@ def convert_file(
                 f"{d}: cannot tell the pose format; give --to ({', '.join(POSE_FORMATS)})"
             )
         table = read_pose_file(s, src_pose, part=part, unit=unit)
+        if ids is not None:
+            table = _with_ids(table, ids)
         options = {}
         what = dst_pose
         if dst_pose == "csv":
@@ -159,6 +163,23 @@ def convert_file(
         str(s), str(d), "camera", from_ or detect_camera_format(s), written, 1,
         f"{camera.model} camera {camera.width}x{camera.height}",
     )  # fmt: skip
+
+
+def _with_ids(table: PoseTable, path: str | os.PathLike[str]) -> PoseTable:
+    """The table with the ids of a text file (one per line, blank lines and # comments
+    skipped), which must hold one distinct id per pose."""
+    from calibkit.paths import read_text
+
+    names = [
+        ln.split("#", 1)[0].strip() for ln in read_text(Path(path), what="ids file").splitlines()
+    ]
+    names = [n for n in names if n]
+    if len(names) != len(table.T):
+        raise InputError(f"{path}: {len(names)} ids for {len(table.T)} poses")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"{path}: repeated id(s) {', '.join(dup[:5])}")
+    return PoseTable(table.T, tuple(names), table.name, source=table.source)
 
 
 # --------------------------------------------------------------------------- intrinsics

@@ -237,3 +237,25 @@ def test_visp_models(tmp_path: Path) -> None:
     ]
     back = load_camera(p)
     assert back.model == "fisheye" and np.allclose(back.dist, fe.dist) and np.allclose(back.K, K)
+
+
+def test_ids_file_names_poses_without_ids(tmp_path: Path) -> None:
+    T = _poses(3)
+    p = tmp_path / "k.txt"
+    p.write_text("".join(" ".join(f"{v:.12e}" for v in M[:3].ravel()) + "\n" for M in T))
+    ids = tmp_path / "ids.txt"
+    ids.write_text("img_a\n# a comment\nimg_b\n\nimg_c\n")
+    code, _, err = run_cli(
+        "convert", str(p), str(tmp_path / "o.csv"), "--from", "kitti", "--ids", str(ids)
+    )
+    assert code == 0, err
+    assert [ln.split(",")[0] for ln in (tmp_path / "o.csv").read_text().splitlines()[1:]] == [
+        "img_a",
+        "img_b",
+        "img_c",
+    ]
+    ids.write_text("a\nb\n")
+    code, _, err = run_cli(
+        "convert", str(p), str(tmp_path / "o2.csv"), "--from", "kitti", "--ids", str(ids)
+    )
+    assert_one_line_error(code, err, "2 ids for 3 poses")

@@ -69,6 +69,12 @@ Examples:
     help="Which camera of a multi-camera file (Kalibr camchain: cam0, cam1, ...; OpenCV stereo: left, right; ViSP: <name>).",
 )
 @click.option(
+    "--ids",
+    "ids_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Text file of one id per pose (e.g. image stems) for a pose file without ids (4x4 matrices, KITTI).",
+)
+@click.option(
     "--rostopic",
     metavar="TOPIC",
     help="Image topic a Kalibr camchain names (kalibr_calibrate_imu_camera needs it)  "
@@ -89,6 +95,7 @@ def convert(
     angle_unit: str,
     unit: str | None,
     camera_name: str | None,
+    ids_path: Path | None,
     rostopic: str | None,
     part: str | None,
 ) -> None:
@@ -103,10 +110,10 @@ def convert(
     """
     from calibkit.workflows import convert_file
 
-    obj.outputs([src]).file(dst)
+    obj.outputs([src, ids_path]).file(dst)
     result = convert_file(
         src, dst, from_=from_, to=to, euler_seq=euler_seq, degrees=angle_unit == "deg",
         unit=unit, camera_name=camera_name, part=part, provenance=obj.provenance([src]),
-        rostopic=rostopic,
+        rostopic=rostopic, ids=ids_path,
     )  # fmt: skip
     obj.info(result.summary)
