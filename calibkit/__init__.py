@@ -42,6 +42,7 @@ _SUBMODULES = (
     "metrics",
     "paths",
     "pose_io",
+    "posestream",
     "render",
     "report",
     "results",

@@ -487,6 +487,50 @@ def handeye_from_inputs(
     return HandEyeRun(res, st.stations, st.dropped, st.inputs)
 
 
+def _timed_poses(path: str | os.PathLike[str], what: str) -> tuple[Any, Any]:
+    """Times (s) and poses of a pose stream: a TUM file (timestamp first) or a pose CSV
+    whose ``id`` column holds the time in seconds."""
+    import numpy as np
+
+    from calibkit.pose_io import read_pose_file
+
+    p = Path(path)
+    table = read_pose_file(p, "tum" if p.suffix.lower() == ".txt" else None)
+    try:
+        t = np.array([float(i) for i in (table.ids or ())])
+    except ValueError:
+        raise InputError(
+            f"{p}: {what}: the ids must be times in seconds (a TUM file, or a pose CSV whose id is t_s)"
+        ) from None
+    if len(t) != len(table.T):
+        raise InputError(f"{p}: {what}: no timestamps (a TUM file, or a pose CSV whose id is t_s)")
+    return t, np.asarray(table.T)
+
+
+def handeye_from_streams(
+    setup: str,
+    robot_stream: str | os.PathLike[str],
+    target_stream: str | os.PathLike[str],
+    *,
+    offset_s: float | None = None,
+    mode: str = "still",
+    method: str | None = None,
+    max_residual: tuple[float, float] | None = None,
+) -> tuple[HandEyeRun, Any]:
+    """``calibkit handeye stream``: stations from a robot pose stream and a board pose
+    stream (:func:`calibkit.posestream.stations_from_streams`: clock offset, still
+    segments), solved."""
+    from calibkit.handeye import PLAUSIBLE_RESIDUAL, calibrate_handeye
+    from calibkit.posestream import stations_from_streams
+
+    tr, Tr = _timed_poses(robot_stream, "robot stream")
+    tc, Tc = _timed_poses(target_stream, "board stream")
+    ss = stations_from_streams(tr, Tr, tc, Tc, offset_s=offset_s, mode=mode)
+    res = calibrate_handeye(list(ss.stations), setup=setup, method=method,
+                            max_residual=max_residual or PLAUSIBLE_RESIDUAL)  # fmt: skip
+    return HandEyeRun(res, ss.stations, (), (str(robot_stream), str(target_stream))), ss
+
+
 @dataclass(frozen=True, eq=False)
 class HandEyeCheckRun(Record):
     """``calibkit handeye verify``: the check, the stations that had no board pose."""

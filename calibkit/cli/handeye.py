@@ -200,6 +200,60 @@ def handeye(
 
 
 @handeye.command(
+    "stream",
+    epilog="""\b
+Examples:
+  calibkit handeye stream --setup eye-in-hand --robot-stream robot.tum --target-stream board.tum -o handeye.yaml
+  calibkit handeye stream --setup eye-to-hand --robot-stream robot.csv --target-stream board.csv \\
+      --offset-s 0.035 --mode all -o handeye.yaml
+""",
+)
+@click.option("--setup", type=click.Choice(["eye-in-hand", "eye-to-hand"]), required=True)
+@click.option("--robot-stream", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="T_base_ee over time: a TUM file, or a pose CSV whose id is the time in s.")  # fmt: skip
+@click.option("--target-stream", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="T_cam_target over time (camera clock), the same formats.")  # fmt: skip
+@click.option("--offset-s", default="auto", show_default=True, metavar="S|auto",
+              help="t_robot = t_camera + S; auto: from the angular rates of the two streams.")  # fmt: skip
+@click.option("--mode", type=click.Choice(["still", "all"]), default="still", show_default=True,
+              help="still: one station per still segment of the robot; all: every board pose, "
+              "the robot pose interpolated at it.")  # fmt: skip
+@click.option(
+    "--method",
+    type=click.Choice(["azb", "lsq", "tsai", "cv-tsai", "park", "horaud", "andreff", "daniilidis"]),
+    default=None,
+)
+@click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="Result YAML (kind: handeye).")  # fmt: skip
+@click.pass_obj
+def handeye_stream(obj, setup, robot_stream, target_stream, offset_s, mode, method, out) -> None:
+    """Hand-eye from time-stamped pose streams recorded while the robot moves: align the two
+    clocks (from the angular rates), take the still segments (or every board pose) as
+    stations, then solve as calibkit handeye does."""
+    from calibkit.render.files import write_handeye_result
+    from calibkit.render.text import handeye_lines
+    from calibkit.workflows import handeye_from_streams
+
+    plan = obj.outputs([robot_stream, target_stream])
+    plan.file(out)
+    if offset_s == "auto":
+        off = None
+    else:
+        try:
+            off = float(offset_s)
+        except ValueError:
+            raise InputError(f"--offset-s: expected seconds or 'auto', got {offset_s!r}") from None
+    run, ss = handeye_from_streams(
+        setup, robot_stream, target_stream, offset_s=off, mode=mode, method=method
+    )
+    with plan.writing() as outs:
+        write_handeye_result(outs.path(out), run.result, provenance=obj.provenance(run.inputs))
+    how = f"estimated (rate correlation {ss.correlation:.2f})" if ss.estimated else "given"
+    obj.summary([f"clock offset t_robot = t_camera {ss.offset_s:+.4f} s ({how}); {len(ss.stations)} stations ({mode})",
+                 *handeye_lines(run.result, (), out=out)])  # fmt: skip
+
+
+@handeye.command(
     "verify",
     epilog="""\b
 Examples:
