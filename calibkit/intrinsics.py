@@ -913,8 +913,6 @@ def _detrended(
     residual field (a model short at the periphery, a slightly bent board) does not
     explain. Views with fewer than k + 1 corners keep their residuals. ``with_scale``:
     also the neighbours' noise σ per corner (median residual norm / 1.1774, px)."""
-    from scipy.spatial import cKDTree
-
     out = r.copy()
     e = np.linalg.norm(r, axis=1)
     scale = np.zeros(len(r))
@@ -922,9 +920,12 @@ def _detrended(
         rows = np.flatnonzero(pts.view == i)
         if len(rows) <= k:
             continue
-        _, nb = cKDTree(pts.X[rows, :2]).query(pts.X[rows, :2], k=k + 1)
-        out[rows] = r[rows] - np.median(r[rows][nb[:, 1:]], axis=1)
-        scale[rows] = np.median(e[rows][nb[:, 1:]], axis=1) / float(np.sqrt(2 * np.log(2)))
+        B = pts.X[rows, :2]
+        d2 = np.sum((B[:, None, :] - B[None, :, :]) ** 2, axis=2)  # a board has < 10^4 corners
+        np.fill_diagonal(d2, np.inf)
+        nb = np.argpartition(d2, k - 1, axis=1)[:, :k]  # the k nearest, itself excluded
+        out[rows] = r[rows] - np.median(r[rows][nb], axis=1)
+        scale[rows] = np.median(e[rows][nb], axis=1) / float(np.sqrt(2 * np.log(2)))
     return (out, scale) if with_scale else out
 
 
