@@ -651,6 +651,7 @@ def synth_scene_dataset(
     mount: str | os.PathLike[str] | None = None,
     distance_m: str | None = None,
     leaves: str = "disc",
+    touching: float = 0.0,
     trials: int = 1,
     vibration: str | None = None,
     duration_s: float = 10.0,
@@ -713,7 +714,7 @@ def synth_scene_dataset(
             T_base_cam=(scene_camera_pose(rng) if T_mount is None else T_mount) if setup == "eye-to-hand" else None,
             shape=shape, object_size_m=None if object_size_mm is None else object_size_mm / 1000,
             depth_holes=depth_holes, n_trials=trials, distance_m=dist, leaves=leaves,
-            provenance=provenance,
+            touching=touching, provenance=provenance,
         )  # fmt: skip
 
 

@@ -259,3 +259,23 @@ def test_a_box_holding_only_a_leaf_is_refused_by_name() -> None:
     depth = depth + np.random.default_rng(0).normal(0, 0.0005, depth.shape)
     e = est_sphere(cam, depth, [280, 200, 360, 280], radius_m=0.035)
     assert e.status == "rejected" and ("flat" in e.reason or "fits a sphere" in e.reason)
+
+
+def test_touching_fruit() -> None:
+    """--touching: fruit placed against another one, centres R1 + R2 apart."""
+    import numpy as np
+
+    from calibkit.synthetic import SCENE_CAMERA, render_scene_frame
+
+    rng = np.random.default_rng(5)
+    fr = render_scene_frame(SCENE_CAMERA, rng, n_objects=4, occlusion="slight", touching=1.0,
+                            touch_rng=np.random.default_rng(6), distance_m=(0.5, 0.8))  # fmt: skip
+    c = np.asarray(fr["layout"]["centres_cam"])
+    r = np.asarray(fr["layout"]["radii"])
+    assert len(c) >= 2
+    d = np.linalg.norm(c[:, None] - c[None], axis=2)
+    s = r[:, None] + r[None]
+    assert np.any(np.isclose(d, s, rtol=1e-9) & ~np.eye(len(c), dtype=bool))
+    assert np.all(
+        d[~np.eye(len(c), dtype=bool)] >= s[~np.eye(len(c), dtype=bool)] - 1e-9
+    )  # never inside each other

@@ -255,6 +255,13 @@ Examples:
     "(1.0-1.4x the object, 0.1-0.3 rad tilt, one or two in front, sometimes one behind).",
 )
 @click.option(
+    "--touching",
+    type=Real(min=0, max=1),
+    default=0.0,
+    show_default=True,
+    help="Share of the fruit put against another one (touching, beside or a little behind it).",
+)
+@click.option(
     "--trials",
     type=click.IntRange(1, 100),
     default=1,
@@ -325,6 +332,7 @@ def synth_scene(
     mount_path,
     distance_m,
     leaves,
+    touching,
     trials,
     vibration,
     duration,
@@ -344,7 +352,7 @@ def synth_scene(
         out_dir, np.random.default_rng(seed), frames=frames, occlusion=occlusion, objects=objects,
         setup="eye-in-hand" if eye_in_hand else "eye-to-hand" if eye_to_hand else None,
         both_setups=eye_in_hand and eye_to_hand, camera=camera_path, shape=shape,
-        object_size_mm=object_size_mm, depth_holes=depth_holes, mount=mount_path, distance_m=distance_m, leaves=leaves, trials=trials, vibration=vibration,
+        object_size_mm=object_size_mm, depth_holes=depth_holes, mount=mount_path, distance_m=distance_m, leaves=leaves, touching=touching, trials=trials, vibration=vibration,
         duration_s=duration, fps=fps, imu_hz=imu_hz, imu_clock_offset_s=imu_clock_offset,
         points_only=points_only, no_attitude=no_attitude, force=force,
         provenance=obj.provenance([camera_path, mount_path]),

@@ -68,6 +68,8 @@ def render_scene_frame(
     layout: dict[str, Any] | None = None,
     leaves: str = "disc",
     leaf_rng: np.random.Generator | None = None,
+    touching: float = 0.0,
+    touch_rng: np.random.Generator | None = None,
 ) -> dict[str, Any]:
     """One synthetic RGB-D frame of objects (fruit, blocks) partly hidden by occluders (leaves).
 
@@ -107,7 +109,8 @@ def render_scene_frame(
         centres = [np.asarray(c, float) for c in layout["centres_cam"]]
         radii = [float(r) for r in layout["radii"]]
     else:
-        centres, radii = sc.place(n_objects, radius_m, distance_m, rng)
+        centres, radii = sc.place(n_objects, radius_m, distance_m, rng, touching=touching,
+                                  touch_rng=touch_rng if touch_rng is not None else rng)  # fmt: skip
     if layout is not None and layout.get("bodies") is not None:
         bodies = [_Body(shape, c, np.asarray(Rb, float), np.asarray(h, float))
                   for c, (Rb, h) in zip(centres, layout["bodies"], strict=True)]  # fmt: skip
@@ -284,23 +287,49 @@ class _RayScene:
         radius_m: tuple[float, float],
         distance_m: tuple[float, float],
         rng: np.random.Generator,
+        *,
+        touching: float = 0.0,
+        touch_rng: np.random.Generator | None = None,
     ) -> tuple[list[np.ndarray], list[float]]:
-        """Up to ``n`` spheres at random pixels and depths whose discs do not overlap."""
+        """Up to ``n`` spheres at random pixels and depths whose discs do not overlap; with
+        ``touching`` > 0, each further fruit is, with that probability, put against one
+        already placed (centres R₁ + R₂ apart, beside it or up to a little behind, so the
+        two discs overlap in the image), drawn from ``touch_rng``."""
         centres: list[np.ndarray] = []
         radii: list[float] = []
         placed: list[tuple[np.ndarray, float]] = []
         tries = 0
         while len(centres) < n and tries < 200:
             tries += 1
-            R = rng.uniform(*radius_m)
-            z = rng.uniform(*distance_m)
-            uv = np.array([rng.uniform(0.12, 0.88) * self.W, rng.uniform(0.12, 0.88) * self.H])
-            c = self.camera.unproject(uv[None], z)[0]
-            if not np.all(np.isfinite(c)):
-                continue
-            r_px = self.camera.fx * R / z
-            if any(np.linalg.norm(uv - q) < 1.3 * (r_px + rq) for q, rq in placed):
-                continue
+            if touching > 0 and centres and touch_rng is not None and touch_rng.random() < touching:
+                j = int(touch_rng.integers(len(centres)))
+                R = touch_rng.uniform(*radius_m)
+                u = touch_rng.normal(size=3)
+                u[2] = touch_rng.uniform(-0.2, 0.6) * np.linalg.norm(
+                    u[:2]
+                )  # beside, a little behind
+                c = centres[j] + (radii[j] + R) * u / np.linalg.norm(u)
+                uv = self.camera.project(c[None])[0]
+                if not (
+                    np.all(np.isfinite(uv))
+                    and 0.08 * self.W < uv[0] < 0.92 * self.W
+                    and 0.08 * self.H < uv[1] < 0.92 * self.H
+                ):
+                    continue
+                r_px = self.camera.fx * R / c[2]
+                others = [q for k, q in enumerate(placed) if k != j]
+                if any(np.linalg.norm(uv - q) < 1.3 * (r_px + rq) for q, rq in others):
+                    continue
+            else:
+                R = rng.uniform(*radius_m)
+                z = rng.uniform(*distance_m)
+                uv = np.array([rng.uniform(0.12, 0.88) * self.W, rng.uniform(0.12, 0.88) * self.H])
+                c = self.camera.unproject(uv[None], z)[0]
+                if not np.all(np.isfinite(c)):
+                    continue
+                r_px = self.camera.fx * R / z
+                if any(np.linalg.norm(uv - q) < 1.3 * (r_px + rq) for q, rq in placed):
+                    continue
             placed.append((uv, r_px))
             centres.append(c)
             radii.append(R)
@@ -572,6 +601,7 @@ def make_scene_dataset(
     n_trials: int = 1,
     distance_m: tuple[float, float] | None = None,
     leaves: str = "disc",
+    touching: float = 0.0,
     provenance: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Write RGB-D frames with ground truth (see :func:`render_scene_frame`).
@@ -619,7 +649,7 @@ def make_scene_dataset(
     in_base = T_ee_cam is not None or T_base_cam is not None
     # Detector confidences and tilted leaves from their own streams (spawned: the scene's
     # other draws are unchanged).
-    conf_rng, leaf_rng = rng.spawn(2)
+    conf_rng, leaf_rng, touch_rng = rng.spawn(3)
     names: list[str] = []
     first: dict[str, Any] = {}
     T_scene = np.eye(4)
@@ -629,6 +659,7 @@ def make_scene_dataset(
             camera, rng, n_objects=n_objects, occlusion=level, radius_m=radius, shape=shape,
             depth_holes=depth_holes, layout=first["layout"] if t else None,
             distance_m=distance_m or (0.4, 1.0), leaves=leaves, leaf_rng=leaf_rng,
+            touching=touching, touch_rng=touch_rng,
         )  # fmt: skip
         if t == 0:
             first = fr
