@@ -637,8 +637,9 @@ def _lsq_closed(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 def _refine_axxb(A: np.ndarray, B: np.ndarray, X0: np.ndarray) -> np.ndarray:
-    """Iterative minimisation of ``Σ‖A_i X − X B_i‖_F²`` over X ∈ SE(3) (local rotation vector)."""
-    from scipy.optimize import least_squares
+    """Iterative minimisation of ``Σ‖A_i X − X B_i‖_F²`` over X ∈ SE(3) (local rotation
+    vector): Levenberg–Marquardt with a central-difference Jacobian of the 6 unknowns (no
+    scipy.optimize: its import alone cost 0.6 s per run)."""
 
     def X_of(p: np.ndarray) -> np.ndarray:
         return make_transform(X0[:3, :3] @ matrix_from_rotvec(p[:3]), X0[:3, 3] + p[3:])
@@ -647,8 +648,31 @@ def _refine_axxb(A: np.ndarray, B: np.ndarray, X0: np.ndarray) -> np.ndarray:
         X = X_of(p)
         return (A @ X - X @ B)[:, :3, :].reshape(-1)
 
-    sol = least_squares(res, np.zeros(6), method="lm", xtol=1e-14, ftol=1e-14)
-    return X_of(sol.x)
+    p = np.zeros(6)
+    r = res(p)
+    cost, lam = float(r @ r), 1e-6
+    for _ in range(100):
+        J = np.empty((r.size, 6))
+        for k in range(6):
+            e = np.zeros(6)
+            e[k] = 1e-7
+            J[:, k] = (res(p + e) - res(p - e)) / 2e-7
+        H, g = J.T @ J, J.T @ r
+        while True:
+            step = -np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-300), g)
+            rn = res(p + step)
+            new = float(rn @ rn)
+            if new <= cost or lam > 1e10:
+                break
+            lam *= 10
+        if new > cost:
+            break
+        p, r, lam = p + step, rn, max(lam / 10, 1e-12)
+        done = cost - new <= 1e-14 * max(cost, 1e-300) or float(step @ step) < 1e-24
+        cost = new
+        if done:
+            break
+    return X_of(p)
 
 
 def _opencv(setup: str, stations: Sequence[Station], method: str) -> np.ndarray:
