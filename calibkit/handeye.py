@@ -721,8 +721,8 @@ class _Azb:
     Levenberg–Marquardt on its arrowhead structure: 12 global unknowns (X, Z as small
     motions of X0, Z0) and 6 per station (the robot pose correction D_i), each station's
     residuals depending on the globals and its own D_i only. The station blocks are
-    eliminated (Schur complement), so a step costs O(n) and a Jacobian 36 vectorised
-    residual evaluations (central differences, per-block)."""
+    eliminated (Schur complement), so a step costs O(n) and a Jacobian 18 vectorised
+    residual evaluations (forward differences, per-block)."""
 
     def __init__(
         self, setup: str, T_base_ee: np.ndarray, N: np.ndarray, X0: np.ndarray, Z0: np.ndarray
@@ -743,17 +743,20 @@ class _Azb:
 
     def jacobian(self, g: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """d camera / d globals (n, 6, 12) and d camera / d own D_i (n, 6, 6)."""
-        h = 1e-7
+        # forward differences (18 evaluations; the error, ~1e-8 relative, is far below what
+        # Gauss-Newton steps or the covariance notice)
+        h = 1e-8
+        f0 = self.camera(g, d)
         Jg = np.empty((self.n, 6, 12))
         Jd = np.empty((self.n, 6, 6))
         for k in range(12):
             e = np.zeros(12)
             e[k] = h
-            Jg[:, :, k] = (self.camera(g + e, d) - self.camera(g - e, d)) / (2 * h)
+            Jg[:, :, k] = (self.camera(g + e, d) - f0) / h
         for k in range(6):
             e = np.zeros(6)
             e[k] = h
-            Jd[:, :, k] = (self.camera(g, d + e) - self.camera(g, d - e)) / (2 * h)
+            Jd[:, :, k] = (self.camera(g, d + e) - f0) / h
         return Jg, Jd
 
     def normal(
