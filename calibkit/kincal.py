@@ -244,6 +244,16 @@ def _sigmas(
     return (max(new[0], 1e-7), max(new[1], 1e-7)), cov
 
 
+def _handeye_only(prob: _Problem) -> tuple[np.ndarray, tuple[float, float]]:
+    """X and Z alone with the nominal table (noise levels re-estimated): parameters, σ."""
+    p = np.zeros(prob.n_par)
+    sig = (np.radians(0.05), 0.5e-3)
+    for _ in range(3):
+        p = _solve(prob, p, list(range(12)), sig)
+        sig, _ = _sigmas(prob, p, list(range(12)), sig)
+    return p, sig
+
+
 def calibrate_kinematics(
     setup: str,
     table: Any,
@@ -271,13 +281,7 @@ def calibrate_kinematics(
             f"unknown kinematic parameter(s) {', '.join(bad)}; use {', '.join(DELTA_NAMES)}"
         )
     wanted = [12 + 4 * i + DELTA_NAMES.index(x) for i in range(nj) for x in params]
-    p = np.zeros(prob.n_par)
-    sig = (np.radians(0.05), 0.5e-3)
-    # hand-eye with the nominal table first: the reference and the start
-    he = list(range(12))
-    for _ in range(3):
-        p = _solve(prob, p, he, sig)
-        sig, _ = _sigmas(prob, p, he, sig)
+    p, sig = _handeye_only(prob)  # the nominal table's hand-eye: the reference and the start
     r0 = prob.residuals(p)
     rms_nom = (
         1000 * float(np.sqrt(np.mean(np.sum(r0[:, 3:] ** 2, axis=1)))),
@@ -370,12 +374,7 @@ def heldout_errors(
             continue
         res = calibrate_kinematics(setup, table, Q[train], N[train], X0, Z0)
         he = _Problem(setup, table, Q[train], N[train], X0, Z0)
-        p = np.zeros(he.n_par)
-        sig = (np.radians(0.05), 0.5e-3)
-        for _ in range(3):
-            p = _solve(he, p, list(range(12)), sig)
-            sig, _ = _sigmas(he, p, list(range(12)), sig)
-        Xn, Zn, _ = he.split(p)
+        Xn, Zn, _ = he.split(_handeye_only(he)[0])
         for (X, Z, tab), out in (((Xn, Zn, table), e_nom), ((res.X, res.Z, res.table), e_cal)):
             t = _Problem(setup, tab, Q[test], N[test], X, Z)
             r = t.residuals(np.zeros(t.n_par))
