@@ -25,8 +25,13 @@ import time
 
 import numpy as np
 
-from calibkit.handeye import Station, calibrate_handeye
-from calibkit.kincal import _Problem, calibrate_kinematics, effective_truth, heldout_errors
+from calibkit.kincal import (
+    _Problem,
+    calibrate_kinematics,
+    effective_truth,
+    heldout_errors,
+    nominal_handeye,
+)
 from calibkit.kinematics import load_robot
 from calibkit.synthetic.kinematic import synth_kinematic_stations
 
@@ -37,11 +42,7 @@ def run(robot_name: str, seed: int) -> dict[str, float]:
     n = int(rng.integers(30, 51))
     setup = ("eye-in-hand", "eye-to-hand")[seed % 2]
     s = synth_kinematic_stations(robot, n, rng, setup=setup)
-    Tbe = robot.fk_many(s["Q"], check_limits=False)
-    he = calibrate_handeye(
-        [Station(f"s{i}", Tbe[i], s["N"][i]) for i in range(n)], setup=setup, verify=False
-    )
-    X0, Z0 = he.camera_pose.T, he.target_pose.T
+    X0, Z0 = nominal_handeye(robot, s["Q"], s["N"], setup)
     res = calibrate_kinematics(setup, robot.table, s["Q"], s["N"], X0, Z0)
     truth = effective_truth(
         setup,

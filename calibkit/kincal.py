@@ -41,6 +41,7 @@ __all__ = [
     "calibrate_kinematics",
     "fk_with_deltas",
     "heldout_errors",
+    "nominal_handeye",
 ]
 
 #: The four errors per joint row, in this order (rad, m, m, rad).
@@ -416,3 +417,17 @@ def effective_truth(
     C, *_ = np.linalg.lstsq(J[:, kept], J[:, fixed], rcond=None)
     eff = p_true[kept] + C @ p_true[fixed]
     return {k: float(v) for k, v in zip(identified, eff[12:], strict=True)}
+
+
+def nominal_handeye(
+    robot: Any, Q: np.ndarray, N: np.ndarray, setup: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """X and Z by calibkit's hand-eye solver with the robot's nominal table: the start of
+    :func:`calibrate_kinematics`."""
+    from calibkit.handeye import Station, calibrate_handeye
+
+    Tbe = robot.fk_many(Q, check_limits=False)
+    he = calibrate_handeye(
+        [Station(f"s{i:03d}", Tbe[i], N[i]) for i in range(len(N))], setup=setup, verify=False
+    )
+    return he.camera_pose.T, he.target_pose.T

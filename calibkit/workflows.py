@@ -1000,7 +1000,7 @@ def _imu_offset(
 @dataclass(frozen=True, eq=False)
 class KinematicRun:
     """``calibkit robot calibrate``: the robot, the stations used (ids), the hand-eye
-    result with the nominal table, the kinematic calibration and the held-out
+    pair (X, Z) with the nominal table, the kinematic calibration and the held-out
     board-position RMS (mm) with the nominal and the calibrated table (None without folds)."""
 
     robot: Any
@@ -1028,9 +1028,8 @@ def calibrate_kinematics_from_files(
     k-fold held-out comparison."""
     import numpy as np
 
-    from calibkit.handeye import Station, calibrate_handeye
     from calibkit.io import read_poses_csv
-    from calibkit.kincal import DELTA_NAMES, calibrate_kinematics, heldout_errors
+    from calibkit.kincal import DELTA_NAMES, calibrate_kinematics, heldout_errors, nominal_handeye
     from calibkit.kinematics import load_robot, read_joints_csv
 
     r = load_robot(robot)
@@ -1068,11 +1067,8 @@ def calibrate_kinematics_from_files(
     Q = log.q[[a for a, _ in pairs]]
     N = np.asarray(tp.T)[[b for _, b in pairs]]
     ids = tuple(log.ids[a] for a, _ in pairs)
-    Tbe = r.fk_many(Q)
-    he = calibrate_handeye(
-        [Station(i, Tbe[k], N[k]) for k, i in enumerate(ids)], setup=setup, verify=False
-    )
-    X0, Z0 = he.camera_pose.T, he.target_pose.T
+    r.check_joints(Q)
+    X0, Z0 = nominal_handeye(r, Q, N, setup)
     res = calibrate_kinematics(setup, r.table, Q, N, X0, Z0, params=params or DELTA_NAMES)
     held = heldout_errors(setup, r.table, Q, N, X0, Z0, folds=folds) if folds >= 2 else None
-    return KinematicRun(r, ids, he, res, held)
+    return KinematicRun(r, ids, (X0, Z0), res, held)

@@ -9,8 +9,7 @@ import pytest
 import yaml
 from conftest import assert_one_line_error, run_cli
 
-from calibkit.handeye import Station, calibrate_handeye
-from calibkit.kincal import calibrate_kinematics, effective_truth, heldout_errors
+from calibkit.kincal import calibrate_kinematics, effective_truth, heldout_errors, nominal_handeye
 from calibkit.kinematics import load_robot
 from calibkit.synthetic.kinematic import synth_kinematic_stations
 
@@ -18,11 +17,7 @@ from calibkit.synthetic.kinematic import synth_kinematic_stations
 def _setup(name: str, setup: str, n: int, seed: int):
     robot = load_robot(name)
     s = synth_kinematic_stations(robot, n, np.random.default_rng(seed), setup=setup)
-    Tbe = robot.fk_many(s["Q"], check_limits=False)
-    he = calibrate_handeye(
-        [Station(f"s{i}", Tbe[i], s["N"][i]) for i in range(n)], setup=setup, verify=False
-    )
-    return robot, s, he.camera_pose.T, he.target_pose.T
+    return robot, s, *nominal_handeye(robot, s["Q"], s["N"], setup)
 
 
 @pytest.mark.parametrize("name,setup", [("ur5e", "eye-in-hand"), ("xarm6", "eye-to-hand")])
