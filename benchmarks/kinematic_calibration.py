@@ -44,18 +44,7 @@ def run(robot_name: str, seed: int) -> dict[str, float]:
     s = synth_kinematic_stations(robot, n, rng, setup=setup)
     X0, Z0 = nominal_handeye(robot, s["Q"], s["N"], setup)
     res = calibrate_kinematics(setup, robot.table, s["Q"], s["N"], X0, Z0)
-    truth = effective_truth(
-        setup,
-        robot.table,
-        s["Q_true"],
-        s["N"],
-        X0,
-        Z0,
-        s["X"],
-        s["Z"],
-        s["delta"],
-        list(res.deltas),
-    )
+    truth = effective_truth(robot.table, s, X0, Z0, list(res.deltas))
     eff = np.array([truth[k] for k in res.deltas])
     est = np.array([res.deltas[k] for k in res.deltas])
     sig = np.array([res.sigma[k] for k in res.deltas])

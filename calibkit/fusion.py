@@ -502,7 +502,8 @@ def cv_kalman(
 
 #: Process-noise spectral densities tried when the Kalman filter tunes itself, m²/s³ (a
 #: decade grid, then quarter decades around the best), and the measurements it tunes on.
-Q_GRID_M2_S3 = tuple(10.0**e for e in range(-10, 0))
+Q_GRID_EXPONENTS = tuple(range(-10, 0))
+Q_GRID_M2_S3 = tuple(10.0**e for e in Q_GRID_EXPONENTS)
 Q_TUNE_ROWS = 2000
 
 
@@ -517,11 +518,15 @@ def tuned_kalman(
         sl = slice(0, Q_TUNE_ROWS)
         rr = np.broadcast_to(np.asarray(r, float), (len(t_s),))[sl]
 
-        def nll(qq: float) -> float:
-            return cv_kalman(t_s[sl], z[sl], q=qq, r=rr, **kw).nll
+        seen: dict[float, float] = {}
 
-        e = min(range(-10, 0), key=lambda k: nll(10.0**k))
-        q = 10.0 ** min((e - 0.5, e - 0.25, e, e + 0.25, e + 0.5), key=lambda k: nll(10.0**k))
+        def nll(k: float) -> float:  # of q = 10^k, each exponent filtered once
+            if k not in seen:
+                seen[k] = cv_kalman(t_s[sl], z[sl], q=10.0**k, r=rr, **kw).nll
+            return seen[k]
+
+        e = min(Q_GRID_EXPONENTS, key=nll)
+        q = 10.0 ** min((e - 0.5, e - 0.25, e, e + 0.25, e + 0.5), key=nll)
     return cv_kalman(t_s, z, q=q, r=r, **kw), q
 
 

@@ -26,7 +26,7 @@ backlash.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -384,23 +384,21 @@ def heldout_errors(
 
 
 def effective_truth(
-    setup: str,
     table: Any,
-    Q: np.ndarray,
-    N: np.ndarray,
+    truth: Mapping[str, Any],
     X0: np.ndarray,
     Z0: np.ndarray,
-    X: np.ndarray,
-    Z: np.ndarray,
-    delta: np.ndarray,
     identified: Sequence[str],
 ) -> dict[str, float]:
-    """What the identified parameters should come out as when the arm's true errors are
-    ``delta`` and the true hand-eye pair X, Z: the true values of the kept parameters plus
-    the fixed ones expressed in them (J_fixed = J_kept C, linearised at the truth) — an
-    identified Δd that absorbs its parallel neighbours' is compared with their sum."""
-    prob = _Problem(setup, table, Q, N, X0, Z0)
-    dX, dZ = invert_transform(X0) @ X, invert_transform(Z0) @ Z
+    """What the identified parameters should come out as for a synthetic arm ``truth``
+    (:func:`calibkit.synthetic.kinematic.synth_kinematic_stations`: its true row errors
+    ``delta``, X, Z, joint values ``Q_true``, board poses ``N``, ``setup``), X0 and Z0 being
+    the start the calibration took: the true values of the kept parameters plus the fixed
+    ones expressed in them (J_fixed = J_kept C, linearised at the truth) — an identified Δd
+    that absorbs its parallel neighbours' is compared with their sum."""
+    prob = _Problem(truth["setup"], table, truth["Q_true"], truth["N"], X0, Z0)
+    dX, dZ = invert_transform(X0) @ truth["X"], invert_transform(Z0) @ truth["Z"]
+    delta = truth["delta"]
     p_true = np.concatenate(
         [
             rotvec_from_matrix(dX[:3, :3]),

@@ -299,7 +299,7 @@ def analyse(
             outlier = cur & (rn > np.sqrt(CHI2_3_999) * sig)
         if lever is not None and _pass < 2:
             # residuals of the uncorrected points about centres of the (corrected) points
-            r0 = p - centres + 0.0
+            r0 = p - centres
             rho, rho_sig, applied = _pivot(r0, lever, np.where(fit, 1 / sig**2, 0.0))
             corr = np.einsum("nij,j->ni", lever, rho) if applied else np.zeros((n, 3))
             corr = np.nan_to_num(corr)
@@ -367,7 +367,6 @@ def _reassociate(
     c_best = cost_all[m, best]
     d_best = d_all[m, best]
     outlier[rows_v[ok]] = (c_best[ok] > CHI2_3_999) if sig is not None else (d_best[ok] > gate_m)
-    pos = {int(r): i for i, r in enumerate(rows_v[clash])}
     for g in np.unique(gi[rows_v[clash]]):
         rows = groups[g]
         rows = rows[valid[rows]]
@@ -379,5 +378,4 @@ def _reassociate(
         for i in np.setdiff1d(np.arange(len(rows)), r):  # more points than tracks this frame
             new[rows[i]] = labels[int(np.nanargmin(d[i]))]
             outlier[rows[i]] = True
-    del pos
     return new, outlier

@@ -24,18 +24,7 @@ def _setup(name: str, setup: str, n: int, seed: int):
 def test_identified_errors_match_the_truth(name: str, setup: str) -> None:
     robot, s, X0, Z0 = _setup(name, setup, 40, 7)
     res = calibrate_kinematics(setup, robot.table, s["Q"], s["N"], X0, Z0)
-    truth = effective_truth(
-        setup,
-        robot.table,
-        s["Q_true"],
-        s["N"],
-        X0,
-        Z0,
-        s["X"],
-        s["Z"],
-        s["delta"],
-        list(res.deltas),
-    )
+    truth = effective_truth(robot.table, s, X0, Z0, list(res.deltas))
     z = np.array([(res.deltas[k] - truth[k]) / res.sigma[k] for k in res.deltas])
     assert len(z) >= 12 and np.mean(np.abs(z) < 3) >= 0.9 and np.max(np.abs(z)) < 5, z
     # structural dependencies are fixed and named, never reported
