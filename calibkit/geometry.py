@@ -636,7 +636,7 @@ def homography_dlt(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     A[0::2, 6:9] = -b[:, 0:1] * a
     A[1::2, 3:6] = a
     A[1::2, 6:9] = -b[:, 1:2] * a
-    _, s, Vt = np.linalg.svd(A)
+    _, s, Vt = np.linalg.svd(A, full_matrices=False)
     if s[-2] < 1e-12 * s[0]:
         raise DegenerateError("points are collinear: no homography")
     Hn = Vt[-1].reshape(3, 3)

@@ -4,9 +4,8 @@ derivatives, outlier rejection, uncertainty, coverage and cross-validation.
 1. Homographies per view (normalised DLT), Zhang's closed form for K from the
    absolute-conic constraints (zero skew imposed), extrinsics from each H.
 2. Levenberg–Marquardt on the reprojection error of every corner over the
-   intrinsics and all board poses. Jacobians come from a casadi expression graph
-   (exact derivatives; residual-only evaluations from the same formulas in
-   ``CameraModel.project``); a Huber loss (IRLS) limits the pull of bad corners. It
+   intrinsics and all board poses. Jacobians are analytic (``calibkit._projection``,
+   held equal to casadi's automatic derivatives by the tests); a Huber loss (IRLS) limits the pull of bad corners. It
    stops once a step is known to have landed within 0.01σ of the optimum
    (``_landed``).
 3. Iterative rejection: corners whose residual exceeds ``corner_threshold_sigma``
@@ -32,21 +31,20 @@ from __future__ import annotations
 import dataclasses
 import functools
 import logging
-import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal, cast, overload
+from typing import Any, Literal, overload
 
 import numpy as np
 
 from calibkit._blas import single_threaded_blas
+from calibkit._projection import project
 from calibkit._stats import median
 from calibkit.camera import CameraModel
 from calibkit.detect import ViewObservation
 from calibkit.errors import ConvergenceError, DegenerateError, InputError
 from calibkit.geometry import (
     homography_dlt,
-    matrix_from_rotvec,
     nearest_rotation,
     rotvec_from_matrix,
     transform_from_rotvec,
@@ -222,159 +220,26 @@ def zhang_initial(
     return out, tilts
 
 
-# --------------------------------------------------------------------------- casadi residuals
-
-
-class _Projector:
-    """Casadi expression of the projection of one board point, with exact Jacobians,
-    mapped over chunks of ``CHUNK`` points.
-
-    A mapped casadi Function costs time to create in proportion to its size (1.8 ms for
-    1080 points) and each LM run has its own point count, so one chunk-sized map per
-    model is built once (:func:`_mapped_projection`, an immutable memo) and bound to
-    fixed buffers (one set per thread, :data:`_SLOTS`); evaluating n points copies chunks
-    through those buffers."""
-
-    CHUNK: ClassVar[int] = 128
-
-    def __init__(self, model: str) -> None:
-        self.model = model
-        self.map_full, self.map_res = _mapped_projection(model, self.CHUNK)
-        self.nk = len(MODEL_PARAMS[model])
-
-    @staticmethod
-    def _build(model: str) -> Any:
-        import casadi as ca
-
-        from calibkit._casadi import rotation_from_rotvec
-
-        nk = len(MODEL_PARAMS[model])
-        k = ca.SX.sym("k", nk)
-        pose = ca.SX.sym("pose", 6)
-        X = ca.SX.sym("X", 3)
-        R = rotation_from_rotvec(pose[0:3])
-        Xc = R @ X + pose[3:6]
-        x, y = Xc[0] / Xc[2], Xc[1] / Xc[2]
-        fx, fy, cx, cy = k[0], k[1], k[2], k[3]
-        if model == "fisheye":
-            rr = ca.sqrt(x * x + y * y + 1e-24)
-            t = ca.atan(rr)
-            t2 = t * t
-            td = t * (1 + t2 * (k[4] + t2 * (k[5] + t2 * (k[6] + t2 * k[7]))))
-            xd, yd = x * td / rr, y * td / rr
-        else:
-            k1, k2, p1, p2, k3 = k[4], k[5], k[6], k[7], k[8]
-            r2 = x * x + y * y
-            num = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-            if model == "rational":
-                den = 1 + r2 * (k[9] + r2 * (k[10] + r2 * k[11]))
-                rad = num / den
-            else:
-                rad = num
-            xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-            yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-        uv = ca.vertcat(fx * xd + cx, fy * yd + cy)
-        full = ca.Function(
-            "proj_jac",
-            [k, pose, X],
-            [uv, ca.densify(ca.jacobian(uv, k)), ca.densify(ca.jacobian(uv, pose))],
-        )
-        resid = ca.Function("proj", [k, pose, X], [uv])
-        return full, resid
-
-    def evaluator(self, X: np.ndarray) -> _Evaluator:
-        return _Evaluator(self, X)
-
-    def slot(self) -> _Slot:
-        """This thread's buffers bound to the chunk-mapped functions of this model."""
-        slots = _SLOTS.__dict__.setdefault("slots", {})
-        if self.model not in slots:
-            slots[self.model] = _Slot(self)
-        return cast(_Slot, slots[self.model])
-
-
-@functools.cache
-def _mapped_projection(model: str, chunk: int) -> tuple[Any, Any]:
-    """The projection of ``model`` and its Jacobians as casadi Functions mapped over
-    ``chunk`` points (built once per model: compiled expressions never change)."""
-    full, res = _Projector._build(model)
-    return full.map(chunk, "serial"), res.map(chunk, "serial")
-
-
-#: Per-thread evaluation buffers (:class:`_Slot`) of each model's mapped functions.
-_SLOTS = threading.local()
-
-
-class _Slot:
-    """Numpy arrays bound (zero-copy) as the inputs and outputs of one chunk evaluation."""
-
-    def __init__(self, proj: _Projector) -> None:
-        C, nk = proj.CHUNK, proj.nk
-        self.k = np.zeros((C, nk))  # C order (C, nk) == nk x C column-major: one column per point
-        self.p = np.zeros((C, 6))
-        self.p[:, 5] = 1.0  # a valid pose for the unused tail of a partial chunk
-        self.X = np.zeros((C, 3))
-        self.uv = np.zeros((C, 2))
-        self.Jk = np.zeros((C, nk, 2))  # per point a 2 x nk Jacobian, column-major
-        self.Jp = np.zeros((C, 6, 2))
-        self._bf, self.trigger_full = proj.map_full.buffer()
-        self._br, self.trigger_res = proj.map_res.buffer()
-        for b in (self._bf, self._br):
-            for i, a in enumerate((self.k, self.p, self.X)):
-                b.set_arg(i, memoryview(a.reshape(-1)))  # type: ignore[arg-type]
-        self._br.set_res(0, memoryview(self.uv.reshape(-1)))  # type: ignore[arg-type]
-        for i, a in enumerate((self.uv, self.Jk, self.Jp)):
-            self._bf.set_res(i, memoryview(a.reshape(-1)))  # type: ignore[arg-type]
+# --------------------------------------------------------------------------- residuals
 
 
 class _Evaluator:
-    """The projection and its Jacobians at a fixed set of n board points."""
+    """The projection of a fixed set of n board points (``X``, each in view ``view``)
+    and its analytic Jacobians (:func:`calibkit._projection.project`)."""
 
-    def __init__(self, proj: _Projector, X: np.ndarray) -> None:
-        self.proj = proj
+    def __init__(self, model: str, X: np.ndarray, view: np.ndarray) -> None:
+        self.model = model
         self.X = np.asarray(X, dtype=float).reshape(-1, 3)
-        self.n = self.X.shape[0]
+        self.view = np.asarray(view)
 
-    def _run(self, k: np.ndarray, poses_pp: np.ndarray, jacobians: bool) -> tuple[np.ndarray, ...]:
-        slot, C, n, nk = self.proj.slot(), self.proj.CHUNK, self.n, self.proj.nk
-        slot.k[:] = k  # the same intrinsics for every point
-        uv = np.empty((n, 2))
-        Jk = np.empty((n, nk, 2)) if jacobians else uv
-        Jp = np.empty((n, 6, 2)) if jacobians else uv
-        for s in range(0, n, C):
-            e = min(s + C, n)
-            m = e - s
-            slot.p[:m] = poses_pp[s:e]
-            slot.X[:m] = self.X[s:e]
-            if jacobians:
-                slot.trigger_full()
-                Jk[s:e] = slot.Jk[:m]
-                Jp[s:e] = slot.Jp[:m]
-            else:
-                slot.trigger_res()
-            uv[s:e] = slot.uv[:m]
-        return uv, Jk, Jp
+    def residual_uv(self, k: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Projections (n, 2) with the views' poses (V, 6)."""
+        return project(self.model, k, poses, self.view, self.X)[0]
 
-    def residual_uv(self, k: np.ndarray, poses_pp: np.ndarray) -> np.ndarray:
-        """Projections (n, 2).
-
-        Without derivatives the vectorised ``CameraModel.project`` computes the same
-        numbers (to 1e-13 px) 3-4x faster than the casadi graph; casadi is used when the
-        intrinsics are not a valid camera or a point falls behind it (NaN there)."""
-        try:
-            cam = _camera_from_k(self.proj.model, k, (1, 1))
-        except InputError:
-            return self._run(k, poses_pp, False)[0]
-        R = matrix_from_rotvec(poses_pp[:, :3])
-        uv = cam.project(np.einsum("nij,nj->ni", R, self.X) + poses_pp[:, 3:])
-        return uv if np.all(np.isfinite(uv)) else self._run(k, poses_pp, False)[0]
-
-    def full(
-        self, k: np.ndarray, poses_pp: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def full(self, k: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Projections (n, 2), d/dk (n, 2, nk), d/dpose (n, 2, 6)."""
-        uv, Jk, Jp = self._run(k, poses_pp, True)
-        return uv, Jk.transpose(0, 2, 1), Jp.transpose(0, 2, 1)
+        uv, Jk, Jp = project(self.model, k, poses, self.view, self.X, jacobians=True)
+        return uv, Jk, Jp
 
 
 # --------------------------------------------------------------------------- options and result
@@ -484,7 +349,7 @@ def _residuals(
     ev: _Evaluator, prob: _Problem, pts: _Points, xk: np.ndarray, poses: np.ndarray
 ) -> np.ndarray:
     """Residuals (n, 2) px at intrinsics ``xk`` (free part) and per-view poses (V, 6)."""
-    return ev.residual_uv(_k_from_x(prob, xk), poses[pts.view]) - pts.obs
+    return ev.residual_uv(_k_from_x(prob, xk), poses) - pts.obs
 
 
 @dataclass
@@ -524,7 +389,7 @@ def _blocks(
     w: np.ndarray | None,
 ) -> tuple[np.ndarray, _Blocks]:
     """Residuals (n, 2) and the per-view blocks of the (weighted) normal equations."""
-    uv, Jk, Jp = ev.full(_k_from_x(prob, xk), poses[pts.view])
+    uv, Jk, Jp = ev.full(_k_from_x(prob, xk), poses)
     r = uv - pts.obs
     Jx = Jk @ _dk_dx(prob)  # (n, 2, nkf)
     if w is not None:
@@ -570,7 +435,7 @@ def _normal_equations(
 def _evaluate(prob: _Problem, k: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, _Points]:
     """Residuals (n, 2) at full intrinsics ``k``."""
     pts = _points(prob)
-    ev = _Projector(prob.model).evaluator(pts.X)
+    ev = _Evaluator(prob.model, pts.X, pts.view)
     return _residuals(ev, prob, pts, k[prob.free], poses), pts
 
 
@@ -580,7 +445,7 @@ def _evaluate_blocks(
     """Residuals (n, 2) and the per-view normal-equation blocks at ``k`` (weighted by the
     views' noise when the problem has it; no robust loss)."""
     pts = _points(prob)
-    ev = _Projector(prob.model).evaluator(pts.X)
+    ev = _Evaluator(prob.model, pts.X, pts.view)
     r, b = _blocks(ev, prob, pts, k[prob.free], poses, pts.w)
     return r, b, pts
 
@@ -634,7 +499,7 @@ def _lm(
         h = np.where(e <= huber_px, 0.5 * e**2, huber_px * (e - 0.5 * huber_px))
         return float(np.sum(pts.w * h))
 
-    ev = _Projector(prob.model).evaluator(pts.X)
+    ev = _Evaluator(prob.model, pts.X, pts.view)
     nkf = xk.size
     x = np.concatenate([xk, poses.reshape(-1)])
     r = _residuals(ev, prob, pts, x[:nkf], x[nkf:].reshape(-1, 6))
@@ -916,17 +781,38 @@ def _detrended(
     out = r.copy()
     e = np.linalg.norm(r, axis=1)
     scale = np.zeros(len(r))
+    rows_all, nb_all = [], []
     for i in range(pts.n_views):
         rows = np.flatnonzero(pts.view == i)
         if len(rows) <= k:
             continue
-        B = pts.X[rows, :2]
-        d2 = np.sum((B[:, None, :] - B[None, :, :]) ** 2, axis=2)  # a board has < 10^4 corners
-        np.fill_diagonal(d2, np.inf)
-        nb = np.argpartition(d2, k - 1, axis=1)[:, :k]  # the k nearest, itself excluded
-        out[rows] = r[rows] - np.median(r[rows][nb], axis=1)
-        scale[rows] = np.median(e[rows][nb], axis=1) / float(np.sqrt(2 * np.log(2)))
+        rows_all.append(rows)
+        nb_all.append(rows[_board_neighbours(pts.X[rows, :2].tobytes(), k)])
+    if rows_all:
+        rows, nb = np.concatenate(rows_all), np.concatenate(nb_all)
+        out[rows] = r[rows] - _median_axis1(r[nb])
+        scale[rows] = _median_axis1(e[nb]) / float(np.sqrt(2 * np.log(2)))
     return (out, scale) if with_scale else out
+
+
+@functools.lru_cache(maxsize=256)
+def _board_neighbours(board_xy: bytes, k: int) -> np.ndarray:
+    """Indices (n, k) of each point's k nearest points (itself excluded) among the board
+    coordinates ``board_xy`` (the bytes of an (n, 2) float array). Memoised: the views
+    of a board mostly hold the same corners, and every rejection round asks again."""
+    B = np.frombuffer(board_xy).reshape(-1, 2)
+    d2 = np.sum((B[:, None, :] - B[None, :, :]) ** 2, axis=2)  # a board has < 10^4 corners
+    np.fill_diagonal(d2, np.inf)
+    nb = np.argpartition(d2, k - 1, axis=1)[:, :k]
+    nb.setflags(write=False)
+    return nb
+
+
+def _median_axis1(a: np.ndarray) -> np.ndarray:
+    """``np.median(a, axis=1)`` for a small axis 1 (sorting it directly is 3x faster)."""
+    s = np.sort(a, axis=1)
+    m = s.shape[1]
+    return s[:, m // 2] if m % 2 else 0.5 * (s[:, m // 2 - 1] + s[:, m // 2])
 
 
 def _drop_views(
