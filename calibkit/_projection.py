@@ -24,7 +24,7 @@ import numpy as np
 from calibkit.geometry import matrix_from_rotvec, skew
 
 
-def _left_jacobian(rvec: np.ndarray) -> np.ndarray:
+def left_jacobian(rvec: np.ndarray) -> np.ndarray:
     """SO(3) left Jacobians (V, 3, 3): ``d(R(ω) X)/dω = -[R(ω) X]× J_l(ω)``."""
     th = np.linalg.norm(rvec, axis=1)
     small = th < 1e-5
@@ -162,5 +162,5 @@ def project(
     JX[:, :, 2] = -(Jxy[:, :, 0] * x[:, None] + Jxy[:, :, 1] * y[:, None]) * iz[:, None]
     Jp = np.empty((n, 2, 6))
     Jp[:, :, 3:] = JX
-    Jp[:, :, :3] = -np.einsum("nij,njk->nik", JX @ skew(RX), _left_jacobian(poses[:, :3])[view])
+    Jp[:, :, :3] = -np.einsum("nij,njk->nik", JX @ skew(RX), left_jacobian(poses[:, :3])[view])
     return uv, Jk, Jp

@@ -12,8 +12,8 @@ i.e. ``M_i X N_i = Z``. Pairs of stations give the classic ``A X = X B`` with
 Solvers (``method``):
 
 * ``refine`` (default for image input) — the reprojection error of every board corner
-  minimised over X, Z and a small correction of each robot pose, with exact casadi
-  Jacobians; corner and robot noise estimated as variance components
+  minimised over X, Z and a small correction of each robot pose, with closed-form
+  Jacobians (held equal to casadi's automatic derivatives by the tests); corner and robot noise estimated as variance components
   (:func:`refine_reprojection`), started from ``azb``.
 * ``tsai`` — Tsai & Lenz (1989) from the paper: modified Rodrigues vectors, rotation by
   linear least squares, then translation by linear least squares; over all pairs.
@@ -731,32 +731,30 @@ class _Azb:
         self.n = len(N)
 
     def XZ(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.X0 @ _small(g[0:6]), self.Z0 @ _small(g[6:12])
+        """X, Z (..., 4, 4) at global parameters ``g`` (..., 12)."""
+        return self.X0 @ _small(g[..., 0:6]), self.Z0 @ _small(g[..., 6:12])
 
     def camera(self, g: np.ndarray, d: np.ndarray) -> np.ndarray:
-        """Camera residuals (n, 6): rotation vector (rad) and translation (m) of the
-        measured board pose against the one predicted through the chain."""
+        """Camera residuals (..., n, 6): rotation vector (rad) and translation (m) of the
+        measured board pose against the one predicted through the chain, ``Z⁻¹ M X N``.
+        ``g`` (..., 12) and ``d`` (..., n, 6) may carry a leading batch axis."""
         X, Z = self.XZ(g)
         M = _robot_M(self.setup, self.T @ _small(d))
-        E = invert_transform(invert_transform(X) @ invert_transform(M) @ Z) @ self.N
-        return np.concatenate([rotvec_from_matrix(E[:, :3, :3]), E[:, :3, 3]], axis=1)
+        E = invert_transform(Z)[..., None, :, :] @ M @ X[..., None, :, :] @ self.N
+        return np.concatenate([rotvec_from_matrix(E[..., :3, :3]), E[..., :3, 3]], axis=-1)
 
     def jacobian(self, g: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """d camera / d globals (n, 6, 12) and d camera / d own D_i (n, 6, 6)."""
-        # forward differences (18 evaluations; the error, ~1e-8 relative, is far below what
-        # Gauss-Newton steps or the covariance notice)
+        # Forward differences (the error, ~1e-8 relative, is far below what Gauss-Newton
+        # steps or the covariance notice), all 18 perturbations in one batched evaluation.
         h = 1e-8
-        f0 = self.camera(g, d)
-        Jg = np.empty((self.n, 6, 12))
-        Jd = np.empty((self.n, 6, 6))
-        for k in range(12):
-            e = np.zeros(12)
-            e[k] = h
-            Jg[:, :, k] = (self.camera(g + e, d) - f0) / h
-        for k in range(6):
-            e = np.zeros(6)
-            e[k] = h
-            Jd[:, :, k] = (self.camera(g, d + e) - f0) / h
+        G = np.repeat(g[None], 19, axis=0)
+        G[1:13] += h * np.eye(12)
+        Dd = np.repeat(d[None], 19, axis=0)
+        Dd[13:19] += h * np.eye(6)[:, None, :]
+        f = self.camera(G, Dd)
+        Jg = ((f[1:13] - f[0]) / h).transpose(1, 2, 0)
+        Jd = ((f[13:19] - f[0]) / h).transpose(1, 2, 0)
         return Jg, Jd
 
     def normal(
@@ -1370,44 +1368,71 @@ def _leave_one_out(
 # --------------------------------------------------------------------------- reprojection refinement
 
 
-def _reprojection_function(setup: str) -> Any:
-    """Casadi: pixel of one board corner (ideal pinhole) from X, Z and the station's robot
-    correction, with exact Jacobians wrt the 18 local parameters."""
-    import casadi as ca
+def _reprojection(
+    setup: str,
+    p: np.ndarray,
+    Tbe: np.ndarray,
+    X0: np.ndarray,
+    Z0: np.ndarray,
+    P: np.ndarray,
+    kk: np.ndarray,
+    *,
+    jacobian: bool,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Pixels (m, 2) of board corners ``P`` (m, 3) through an ideal pinhole ``kk`` (fx, fy,
+    cx, cy) from X = X0·S(p[0:6]), Z = Z0·S(p[6:12]) and each corner's station's robot pose
+    ``Tbe`` (m, 4, 4) corrected by S(p[12:18]) (``p`` (m, 18); S(ω, v) = [R(ω) | v]); with
+    ``jacobian`` also d pixel / d p (m, 2, 18), in closed form (the tests hold it equal to
+    casadi's automatic derivatives). The board pose is N = X⁻¹ · T_ee_base · Z (eye-in-hand)
+    or X⁻¹ · T_base_ee · Z (eye-to-hand)."""
+    wx, vx, wz, vz, wd, vd = (p[:, 3 * i : 3 * i + 3] for i in range(6))
+    Rwx, Rwz, Rwd = matrix_from_rotvec(wx), matrix_from_rotvec(wz), matrix_from_rotvec(wd)
+    Rx0, tx0, Rz0, tz0 = X0[:3, :3], X0[:3, 3], Z0[:3, :3], Z0[:3, 3]
+    Rb, tb = Tbe[:, :3, :3], Tbe[:, :3, 3]
 
-    from calibkit._casadi import rotation_from_rotvec as rot
+    def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return np.einsum("...ij,...j->...i", A, x)
 
-    def mat(flat: Any) -> tuple[Any, Any]:
-        R = ca.reshape(flat[0:9], 3, 3).T  # row-major 3x3
-        return R, flat[9:12]
+    zp = mv(Rwz, P) + vz  # S(pz) P
+    q = mv(Rz0, zp) + tz0  # Z P, in the base (eye-to-hand: flange) frame
+    if setup == "eye-in-hand":  # A = (Tbe S(pd))⁻¹
+        w_d = np.einsum("nji,nj->ni", Rb, q - tb) - vd
+        aq = np.einsum("nji,nj->ni", Rwd, w_d)
+        RA = np.swapaxes(Rb @ Rwd, 1, 2)
+    else:  # A = Tbe S(pd)
+        w_d = mv(Rwd, q) + vd
+        aq = mv(Rb, w_d) + tb
+        RA = Rb @ Rwd
+    w_x = np.einsum("ji,nj->ni", Rx0, aq - tx0) - vx
+    c = np.einsum("nji,nj->ni", Rwx, w_x)  # X⁻¹ A Z P, camera frame
+    fx, fy, cx, cy = kk
+    iz = 1.0 / c[:, 2]
+    uv = np.stack([fx * c[:, 0] * iz + cx, fy * c[:, 1] * iz + cy], axis=1)
+    if not jacobian:
+        return uv, None
+    from calibkit._projection import left_jacobian
 
-    p = ca.SX.sym("p", 18)  # x6, z6, d6
-    Tbe = ca.SX.sym("Tbe", 12)  # measured T_base_ee: R row-major (9), t (3)
-    X0 = ca.SX.sym("X0", 12)
-    Z0 = ca.SX.sym("Z0", 12)
-    P = ca.SX.sym("P", 3)
-    kk = ca.SX.sym("k", 4)  # fx fy cx cy
-    Rx0, tx0 = mat(X0)
-    Rz0, tz0 = mat(Z0)
-    Rb, tb = mat(Tbe)
-    Rx, tx = Rx0 @ rot(p[0:3]), Rx0 @ p[3:6] + tx0
-    Rz, tz = Rz0 @ rot(p[6:9]), Rz0 @ p[9:12] + tz0
-    Rm, tm = Rb @ rot(p[12:15]), Rb @ p[15:18] + tb  # T_base_ee,true = T_base_ee,meas · D
-    if setup == "eye-in-hand":  # N = X⁻¹ T_ee_base Z
-        R1, t1 = Rm.T @ Rz, Rm.T @ (tz - tm)
-    else:  # N = X⁻¹ T_base_ee Z
-        R1, t1 = Rm @ Rz, Rm @ tz + tm
-    Rn, tn = Rx.T @ R1, Rx.T @ (t1 - tx)
-    c = Rn @ P + tn
-    uv = ca.vertcat(kk[0] * c[0] / c[2] + kk[2], kk[1] * c[1] / c[2] + kk[3])
-    args = [p, Tbe, X0, Z0, P, kk]
-    return ca.Function("he_proj_jac", args, [uv, ca.densify(ca.jacobian(uv, p))]), ca.Function(
-        "he_proj", args, [uv]
-    )
-
-
-def _flat(T: np.ndarray) -> np.ndarray:
-    return np.concatenate([T[:3, :3].reshape(-1), T[:3, 3]])
+    Jl = left_jacobian
+    Rxt = np.swapaxes(Rwx, 1, 2) @ Rx0.T  # d c / d (A Z P)
+    dc = np.empty((len(P), 3, 18))
+    dc[:, :, 0:3] = np.swapaxes(Rwx, 1, 2) @ skew(w_x) @ Jl(wx)
+    dc[:, :, 3:6] = -np.swapaxes(Rwx, 1, 2)
+    RcZ = Rxt @ RA @ Rz0  # d c / d (S(pz) P)
+    dc[:, :, 6:9] = -RcZ @ Rwz @ skew(P) @ Jl(-wz)
+    dc[:, :, 9:12] = RcZ
+    if setup == "eye-in-hand":
+        Rwdt = np.swapaxes(Rwd, 1, 2)
+        dc[:, :, 12:15] = Rxt @ Rwdt @ skew(w_d) @ Jl(wd)
+        dc[:, :, 15:18] = -Rxt @ Rwdt
+    else:
+        dc[:, :, 12:15] = -Rxt @ Rb @ Rwd @ skew(q) @ Jl(-wd)
+        dc[:, :, 15:18] = Rxt @ Rb
+    duv = np.zeros((len(P), 2, 3))
+    duv[:, 0, 0] = fx * iz
+    duv[:, 0, 2] = -fx * c[:, 0] * iz**2
+    duv[:, 1, 1] = fy * iz
+    duv[:, 1, 2] = -fy * c[:, 1] * iz**2
+    return uv, duv @ dc
 
 
 def refine_reprojection(
@@ -1422,7 +1447,7 @@ def refine_reprojection(
     sigma0: tuple[float, float, float] = (0.3, np.radians(0.02), 0.2e-3),
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Minimise the reprojection error of every board corner over X, Z and a small
-    correction of each robot pose (weighted prior), with exact casadi Jacobians.
+    correction of each robot pose (weighted prior), with closed-form Jacobians.
 
     The corner noise (px) and the robot-pose noise (rotation, translation) are
     variance components re-estimated from the residuals (residual sum of squares over
@@ -1442,22 +1467,19 @@ def refine_reprojection(
     order = np.argsort(st_idx, kind="stable")  # corners grouped by station (already are)
     assert np.all(order == np.arange(m))
     starts = np.concatenate([[0], np.cumsum(np.bincount(st_idx, minlength=n))[:-1]])
-    fj, fr = _reprojection_function(setup)
-    fj, fr = fj.map(m, "serial"), fr.map(m, "serial")
-    Tbe = np.array([_flat(s.T_base_ee) for s in stations])[st_idx]
+    Tbe = np.array([s.T_base_ee for s in stations])[st_idx]
     kk = np.array([camera.fx, camera.fy, camera.cx, camera.cy])
     s_px, s_r, s_t = sigma0
     x = np.zeros(12 + 6 * n)
     Xc, Zc = X0.copy(), Z0.copy()
-    fX, fZ = _flat(Xc), _flat(Zc)
 
     def params(x: np.ndarray) -> np.ndarray:
         return np.concatenate(
             [np.repeat(x[None, :12], m, axis=0), x[12:].reshape(n, 6)[st_idx]], axis=1
-        ).T
+        )
 
     def residual(x: np.ndarray) -> np.ndarray:
-        return np.asarray(fr(params(x), Tbe.T, fX, fZ, obj.T, kk)).T - obs
+        return _reprojection(setup, params(x), Tbe, Xc, Zc, obj, kk, jacobian=False)[0] - obs
 
     def cost(r: np.ndarray, x: np.ndarray, s: np.ndarray) -> float:
         d = x[12:].reshape(n, 6)
@@ -1471,9 +1493,10 @@ def refine_reprojection(
         x: np.ndarray, s: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Residuals (m, 2), whitened per-corner Jacobians (m, 2, 18), JᵀJ and Jᵀr (block-built)."""
-        uv, J = fj(params(x), Tbe.T, fX, fZ, obj.T, kk)
-        r = np.asarray(uv).T - obs
-        J = np.asarray(J).reshape(2, m, 18).transpose(1, 0, 2) / s[0]
+        uv, Jp = _reprojection(setup, params(x), Tbe, Xc, Zc, obj, kk, jacobian=True)
+        assert Jp is not None
+        r = uv - obs
+        J = Jp / s[0]
         rw = r / s[0]
         Jg, Jd = J[:, :, :12], J[:, :, 12:]
         N = 12 + 6 * n

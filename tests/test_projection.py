@@ -69,7 +69,7 @@ def test_fisheye_jacobian_finite_at_the_optical_axis():
     k = np.array(MODELS["fisheye"])
     poses = np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
     X = np.array([[0.0, 0.0, 0.0], [1e-9, 0.0, 0.0]])
-    uv, Jk, Jp = project("fisheye", k, poses, np.zeros(2, int), X, jacobians=True)
+    _, Jk, Jp = project("fisheye", k, poses, np.zeros(2, int), X, jacobians=True)
     assert np.all(np.isfinite(Jp)) and np.all(np.isfinite(Jk))
     h = 1e-6
     for j in range(6):
@@ -80,3 +80,61 @@ def test_fisheye_jacobian_finite_at_the_optical_axis():
             - project("fisheye", k, poses - d, np.zeros(2, int), X)[0]
         ) / (2 * h)
         assert np.allclose(Jp[:, :, j], fd, atol=1e-4 * 290)
+
+
+def casadi_handeye_reprojection(setup: str):
+    """The hand-eye reprojection chain of calibkit.handeye._reprojection as a casadi graph."""
+    import casadi as ca
+
+    from calibkit._casadi import rotation_from_rotvec as rot
+
+    p = ca.SX.sym("p", 18)
+    Rb, tb = ca.SX.sym("Rb", 3, 3), ca.SX.sym("tb", 3)
+    Rx0, tx0 = ca.SX.sym("Rx0", 3, 3), ca.SX.sym("tx0", 3)
+    Rz0, tz0 = ca.SX.sym("Rz0", 3, 3), ca.SX.sym("tz0", 3)
+    P, kk = ca.SX.sym("P", 3), ca.SX.sym("k", 4)
+    Rx, tx = Rx0 @ rot(p[0:3]), Rx0 @ p[3:6] + tx0
+    Rz, tz = Rz0 @ rot(p[6:9]), Rz0 @ p[9:12] + tz0
+    Rm, tm = Rb @ rot(p[12:15]), Rb @ p[15:18] + tb
+    if setup == "eye-in-hand":
+        R1, t1 = Rm.T @ Rz, Rm.T @ (tz - tm)
+    else:
+        R1, t1 = Rm @ Rz, Rm @ tz + tm
+    c = Rx.T @ (R1 @ P + t1 - tx)
+    uv = ca.vertcat(kk[0] * c[0] / c[2] + kk[2], kk[1] * c[1] / c[2] + kk[3])
+    return ca.Function("f", [p, Rb, tb, Rx0, tx0, Rz0, tz0, P, kk], [uv, ca.jacobian(uv, p)])
+
+
+@pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
+def test_handeye_reprojection_jacobian_matches_casadi(setup):
+    from calibkit.geometry import invert_transform, make_transform, matrix_from_rotvec
+    from calibkit.handeye import _reprojection
+
+    rng = np.random.default_rng(5 if setup == "eye-in-hand" else 6)
+    m = 40
+    X0 = make_transform(matrix_from_rotvec([0.1, -0.2, 1.4]), [0.03, -0.05, 0.08])
+    Tbe = make_transform(matrix_from_rotvec(rng.normal(0, 0.8, (m, 3))), rng.normal(0, 0.3, (m, 3)))
+    # a board 0.6 m in front of the camera at every station: Z = M⁻¹ X N
+    N = make_transform(matrix_from_rotvec(rng.normal(0, 0.2, 3)), [0.02, -0.03, 0.6])
+    M0 = Tbe[0] if setup == "eye-in-hand" else invert_transform(Tbe[0])
+    Z0 = M0 @ X0 @ N
+    p = rng.normal(0, 0.02, (m, 18))
+    P = np.c_[rng.uniform(-0.1, 0.1, (m, 2)), np.zeros(m)]
+    kk = np.array([910.0, 908.0, 640.0, 360.0])
+    uv, J = _reprojection(setup, p, Tbe, X0, Z0, P, kk, jacobian=True)
+    f = casadi_handeye_reprojection(setup)
+    for i in range(m):
+        u0, J0 = f(
+            p[i],
+            Tbe[i, :3, :3],
+            Tbe[i, :3, 3],
+            X0[:3, :3],
+            X0[:3, 3],
+            Z0[:3, :3],
+            Z0[:3, 3],
+            P[i],
+            kk,
+        )
+        assert np.allclose(uv[i], np.asarray(u0).ravel(), atol=1e-8)
+        J0 = np.asarray(J0)
+        assert np.abs(J[i] - J0).max() < 1e-8 * np.abs(J0).max(), (i, np.abs(J[i] - J0).max())
