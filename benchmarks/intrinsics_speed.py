@@ -1,19 +1,31 @@
 """End-to-end speed: `calibkit intrinsics` vs a plain OpenCV script, whole processes.
 
 Baseline: a Python script doing what a hand-written calibration does — for each image
-findChessboardCorners + cornerSubPix, then calibrateCamera, and write K and dist
-(serial, no checks). calibkit additionally chooses each image's sub-pixel window,
-measures blur, rejects outliers, weights views by their noise, computes covariances,
+findChessboardCorners + cornerSubPix, then calibrateCamera (cv2.fisheye.calibrate for the
+fisheye sets), and write K and dist (serial, no checks). calibkit additionally chooses each
+image's sub-pixel window, measures blur, searches partial boards where the classic
+detector fails, rejects outliers, weights views by their noise, computes covariances,
 5-fold cross-validation, coverage, a model check, and writes the full camera file;
-detection runs in parallel threads. The machine's load moves both figures by ±10 %:
-use --repeat 11 for a ratio to ±0.05.
+detection runs in parallel threads. The machine's load moves both figures by ±10 %: use
+--repeat 11 for a ratio to ±0.05.
 
-Two sets of 20 images of 1280x720 rendered by `calibkit synth intrinsics`: "clean"
-(flat background, fast detection) and "clutter" (cluttered scene, detection costs as in
-real images). The commands run --repeat times each, interleaved, after a discarded warm-up
-run; the median wall time is reported. Target: calibkit <= 1.5x the plain script.
+Sets (issue 19 item 4), each calibrated by both:
 
-Run: .venv/bin/python benchmarks/intrinsics_speed.py [--repeat 11]
+- ``720p-clean``, ``720p-clutter``: 20 images of 1280x720, 9x6 board, rendered by
+  `calibkit synth intrinsics` (flat background / cluttered scene);
+- ``1928x1208``: 30 images of 1928x1208 with a 28x17 board (the industrial-camera case);
+- ``fisheye-800x503``: 30 rendered images of an 800x503 Kannala-Brandt camera, cluttered;
+- ``ros_fisheye_mono`` (real, when ../shared/datasets is present): 24 images 800x503,
+  8x6 board — images nobody here rendered.
+
+The commands run --repeat times each, interleaved, after a discarded warm-up run; the
+median wall time is reported. Target: calibkit <= 1.5x the plain script on every set.
+Where findChessboardCorners misses boards (the rendered fisheye set) calibkit's default
+also searches them with the sector detector and as partial boards, and uses more views
+than the plain script; `--detector classic` is the like-for-like run (the same views):
+both are printed, each with the views it used.
+
+Run: .venv/bin/python benchmarks/intrinsics_speed.py [--repeat 5] [--sets 1928x1208,...]
 """
 
 from __future__ import annotations
@@ -29,95 +41,148 @@ from pathlib import Path
 
 PLAIN = """
 import sys, glob, cv2, numpy as np
-files = sorted(glob.glob(sys.argv[1] + '/*.png'))
-objp = np.zeros((54, 3), np.float32); objp[:, :2] = np.mgrid[0:9, 0:6].T.reshape(-1, 2) * 0.025
+folder, out, cols, rows, sq, model = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5]), sys.argv[6]
+files = sorted(glob.glob(folder + '/*.png'))
+objp = np.zeros((cols * rows, 3), np.float64); objp[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * sq
 obj, img = [], []
 for f in files:
     g = cv2.imread(f, cv2.IMREAD_GRAYSCALE)
-    ok, c = cv2.findChessboardCorners(g, (9, 6))
+    ok, c = cv2.findChessboardCorners(g, (cols, rows))
     if ok:
         c = cv2.cornerSubPix(g, c, (5, 5), (-1, -1), (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 30, 0.1))
-        obj.append(objp); img.append(c)
-rms, K, D, _, _ = cv2.calibrateCamera(obj, img, g.shape[::-1], None, None)
-fs = cv2.FileStorage(sys.argv[2], cv2.FILE_STORAGE_WRITE); fs.write('camera_matrix', K); fs.write('dist', D); fs.release()
+        obj.append(objp.reshape(1, -1, 3)); img.append(c.reshape(1, -1, 2).astype(np.float64))
+if model == 'fisheye':
+    flags = cv2.fisheye.CALIB_RECOMPUTE_EXTRINSIC | cv2.fisheye.CALIB_FIX_SKEW
+    rms, K, D, _, _ = cv2.fisheye.calibrate(obj, img, g.shape[::-1], None, None, flags=flags)
+else:
+    rms, K, D, _, _ = cv2.calibrateCamera(obj, img, g.shape[::-1], None, None)
+print(len(obj))
+fs = cv2.FileStorage(out, cv2.FILE_STORAGE_WRITE); fs.write('camera_matrix', K); fs.write('dist', D); fs.release()
 """
 
 REPO = Path(__file__).resolve().parents[1]
+SHARED_FISHEYE = REPO.parent / "shared" / "datasets" / "ros_fisheye_mono" / "images"
+
+CAMERA_1928 = """kind: camera
+image_width: 1928
+image_height: 1208
+camera_name: industrial_1928x1208
+camera_matrix: {rows: 3, cols: 3, data: [2250.0, 0.0, 962.0, 0.0, 2249.0, 601.0, 0.0, 0.0, 1.0]}
+distortion_model: plumb_bob
+distortion_coefficients: {rows: 1, cols: 5, data: [-0.09, 0.12, 0.0003, -0.0002, -0.03]}
+"""
+CAMERA_FISHEYE = """kind: camera
+image_width: 800
+image_height: 503
+camera_name: fisheye_800x503
+camera_matrix: {rows: 3, cols: 3, data: [290.0, 0.0, 400.0, 0.0, 289.0, 252.0, 0.0, 0.0, 1.0]}
+distortion_model: equidistant
+distortion_coefficients: {rows: 1, cols: 4, data: [0.02, -0.01, 0.004, -0.001]}
+"""
 
 
-def walls(cmds: dict[str, list[str]], repeat: int) -> dict[str, list[float]]:
+def target_yaml(cols: int, rows: int, square_m: float) -> str:
+    return (
+        f"kind: target\ntype: checkerboard\nname: checkerboard_{cols}x{rows}\n"
+        f"inner_corners: [{cols}, {rows}]\nsquare_size_m: {square_m}\n"
+    )
+
+
+#: name -> (preset, camera yaml or None, board (cols, rows, square m), views, model)
+SETS: dict[str, tuple[str, str | None, tuple[int, int, float], int, str]] = {
+    "720p-clean": ("clean", None, (9, 6, 0.025), 20, "plumb_bob"),
+    "720p-clutter": ("clutter", None, (9, 6, 0.025), 20, "plumb_bob"),
+    "1928x1208": ("clutter", CAMERA_1928, (28, 17, 0.010), 30, "plumb_bob"),
+    "fisheye-800x503": ("clutter", CAMERA_FISHEYE, (9, 6, 0.025), 30, "fisheye"),
+}
+
+
+def walls(cmds: dict[str, list[str]], repeat: int) -> tuple[dict[str, list[float]], dict[str, str]]:
     """Wall times of each command, run interleaved (a drift in the machine's load hits
-    all of them alike) after one discarded warm-up run each (page cache, .pyc files)."""
+    all of them alike) after one discarded warm-up run each (page cache, .pyc files);
+    and each command's last output."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     times: dict[str, list[float]] = {k: [] for k in cmds}
+    out: dict[str, str] = {}
     for i in range(repeat + 1):
         for name, cmd in cmds.items():
             t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, capture_output=True, env=env)
+            p = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
             if i:
                 times[name].append(time.perf_counter() - t0)
-    return times
+            out[name] = p.stdout
+    return times, out
+
+
+def views(camera_file: Path) -> int:
+    """Views a calibkit camera file says the calibration used."""
+    import yaml
+
+    return int(yaml.safe_load(camera_file.read_text())["n_views"])
+
+
+def prepare(
+    name: str, d: Path, calibkit: list[str]
+) -> tuple[Path, Path, str, tuple[int, int, float]]:
+    """Render set ``name`` under ``d``: (image folder, target file, model, board)."""
+    preset, camera, board, views, model = SETS[name]
+    target = d / f"{name}_target.yaml"
+    target.write_text(target_yaml(*board))
+    cmd = [*calibkit, "synth", "intrinsics", "--out", str(d / name), "--preset", preset]
+    cmd += ["--views", str(views), "--seed", "1", "--target", str(target)]
+    if camera:
+        cam = d / f"{name}_camera.yaml"
+        cam.write_text(camera)
+        cmd += ["--camera", str(cam)]
+    subprocess.run(cmd, check=True)
+    return d / name / "images", target, model, board
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--sets", default=",".join([*SETS, "ros_fisheye_mono"]))
     args = ap.parse_args()
     calibkit = [sys.executable, "-m", "calibkit.cli.main", "--quiet"]
-    with tempfile.TemporaryDirectory() as d:
-        script = Path(d) / "plain.py"
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        script = d / "plain.py"
         script.write_text(PLAIN)
-        for preset in ("clean", "clutter"):
-            data = Path(d) / preset
-            subprocess.run(
-                [
-                    *calibkit,
-                    "synth",
-                    "intrinsics",
-                    "--out",
-                    str(data),
-                    "--preset",
-                    preset,
-                    "--views",
-                    "20",
-                    "--seed",
-                    "1",
-                ],
-                check=True,
-            )
-            ck = [
-                *calibkit,
-                "intrinsics",
-                "--target",
-                str(REPO / "targets" / "checkerboard_9x6_25mm.yaml"),
-                "--images",
-                str(data / "images"),
-                "-o",
-                str(Path(d) / "cam.yaml"),
-            ]
-            t = walls(
-                {
-                    "plain": [
-                        sys.executable,
-                        str(script),
-                        str(data / "images"),
-                        str(Path(d) / "cv.yml"),
-                    ],
-                    "calibkit": ck,
-                    "calibkit -j 1": [*ck, "-j", "1"],
-                },
-                args.repeat,
-            )
+        for name in args.sets.split(","):
+            if name == "ros_fisheye_mono":
+                if not SHARED_FISHEYE.is_dir():
+                    print("ros_fisheye_mono: skipped (../shared/datasets absent)")
+                    continue
+                images, target, model, board = (
+                    SHARED_FISHEYE,
+                    d / "fm_target.yaml",
+                    "fisheye",
+                    (8, 6, 0.108),
+                )
+                target.write_text(target_yaml(*board))
+            else:
+                images, target, model, board = prepare(name, d, calibkit)
+            ck = [*calibkit, "intrinsics", "--target", str(target), "--images", str(images)]
+            ck += ["--model", model]
+            plain = [sys.executable, str(script), str(images), str(d / "cv.yml")]
+            plain += [str(board[0]), str(board[1]), str(board[2]), model]
+            cmds = {
+                "plain": plain,
+                "calibkit": [*ck, "-o", str(d / "calibkit.yaml")],
+                "classic": [*ck, "--detector", "classic", "-o", str(d / "classic.yaml")],
+            }
+            t, out = walls(cmds, args.repeat)
             med = {k: statistics.median(v) for k, v in t.items()}
-            print(f"{preset}: 20 images 1280x720, median (min) of {args.repeat} interleaved runs")
+            n_img = len(list(images.glob("*.png")))
+            print(f"{name}: {n_img} images, median (min) of {args.repeat} interleaved runs")
             print(
-                f"  plain OpenCV script:               {med['plain']:6.2f} s ({min(t['plain']):.2f})"
+                f"  plain OpenCV script:  {med['plain']:6.2f} s ({min(t['plain']):.2f}), {out['plain'].strip()} views used"
             )
-            for name, label in (("calibkit", "all cores"), ("calibkit -j 1", "-j 1")):
-                ratio = med[name] / med["plain"]
-                target = "  (target <= 1.5)" if name == "calibkit" else ""
+            for key, label in (("calibkit", "default"), ("classic", "--detector classic")):
+                ratio = med[key] / med["plain"]
                 print(
-                    f"  calibkit intrinsics ({label + '):':<11}{med[name]:8.2f} s ({min(t[name]):.2f})   ratio {ratio:.2f}{target}"
+                    f"  calibkit {label + ':':<20}{med[key]:6.2f} s ({min(t[key]):.2f})"
+                    f"   ratio {ratio:.2f}  (target <= 1.5), {views(d / f'{key}.yaml')} views used"
                 )
 
 

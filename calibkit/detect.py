@@ -180,6 +180,12 @@ def list_images(spec: str | os.PathLike[str]) -> list[Path]:
     raise InputError(f"{s}: no such folder, file or glob pattern")
 
 
+#: Board regions larger than this (pixels) are measured on patches around the corners.
+EDGE_FULL_ROI_PIXELS = 400_000
+#: How many corner patches a large board is measured on.
+EDGE_PATCHES = 64
+
+
 def edge_width_px(gray: np.ndarray, points: np.ndarray) -> float:
     """Edge width (pixels) in the region of ``points``: contrast / steepest gradient.
 
@@ -188,18 +194,35 @@ def edge_width_px(gray: np.ndarray, points: np.ndarray) -> float:
     """
     import cv2
 
-    x0, y0 = np.floor(points.min(axis=0)).astype(int) - 5
-    x1, y1 = np.ceil(points.max(axis=0)).astype(int) + 6
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    x0, y0 = np.floor(pts.min(axis=0)).astype(int) - 5
+    x1, y1 = np.ceil(pts.max(axis=0)).astype(int) + 6
     h, w = gray.shape
     roi8 = gray[max(0, y0) : min(h, y1), max(0, x0) : min(w, x1)]
     if roi8.size < 25:
         return float("nan")
-    roi = roi8.astype(np.float32)
-    gx = cv2.Sobel(roi, cv2.CV_32F, 1, 0, ksize=3)
-    gy = cv2.Sobel(roi, cv2.CV_32F, 0, 1, ksize=3)
-    g = cv2.magnitude(gx, gy) / 8.0
+    if roi8.size > EDGE_FULL_ROI_PIXELS and len(pts) > EDGE_PATCHES:
+        # A large board: the squares around a spread subset of the corners, not the whole
+        # region (4-8x less work on 1928x1208; the same figure to ~2 %, see the tests).
+        half = int(np.clip(0.5 * np.sqrt(roi8.size / len(pts)), 4, 40))
+        pick = pts[np.linspace(0, len(pts) - 1, EDGE_PATCHES).round().astype(int)]
+        patches = []
+        for u, v in np.round(pick).astype(int):
+            p8 = gray[
+                max(0, v - half) : min(h, v + half + 1), max(0, u - half) : min(w, u + half + 1)
+            ]
+            if p8.shape[0] > 2 and p8.shape[1] > 2:
+                patches.append(p8)
+        if not patches:
+            return float("nan")
+        g = np.concatenate([_gradient_magnitude(p8)[1:-1, 1:-1].ravel() for p8 in patches])
+        roi8 = np.concatenate([p8.ravel() for p8 in patches])
+        roi = roi8.astype(np.float32)
+    else:
+        roi = roi8.astype(np.float32)
+        g = _gradient_magnitude(roi8)
     if roi8.dtype == np.uint8:  # exact percentiles from the histogram (4x faster)
-        lo, hi = _percentiles_u8(roi8, (5.0, 95.0))
+        lo, hi = _percentiles_u8(roi8.reshape(1, -1), (5.0, 95.0))
         contrast = hi - lo
     else:
         contrast = percentile(roi, 95) - percentile(roi, 5)
@@ -220,6 +243,16 @@ def edge_width_px(gray: np.ndarray, points: np.ndarray) -> float:
     if steep <= 0 or contrast <= 0:
         return float("inf")
     return contrast / steep
+
+
+def _gradient_magnitude(img: np.ndarray) -> np.ndarray:
+    """Sobel gradient magnitude (float32), scaled so a unit step per pixel gives 1."""
+    import cv2
+
+    f = img.astype(np.float32)
+    gx = cv2.Sobel(f, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(f, cv2.CV_32F, 0, 1, ksize=3)
+    return cv2.magnitude(gx, gy) / 8.0
 
 
 def _percentiles_u8(a: np.ndarray, qs: Sequence[float]) -> list[float]:

@@ -1370,7 +1370,8 @@ def _leave_one_out(
 
 def _reprojection(
     setup: str,
-    p: np.ndarray,
+    x: np.ndarray,
+    st: np.ndarray,
     Tbe: np.ndarray,
     X0: np.ndarray,
     Z0: np.ndarray,
@@ -1379,55 +1380,62 @@ def _reprojection(
     *,
     jacobian: bool,
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Pixels (m, 2) of board corners ``P`` (m, 3) through an ideal pinhole ``kk`` (fx, fy,
-    cx, cy) from X = X0·S(p[0:6]), Z = Z0·S(p[6:12]) and each corner's station's robot pose
-    ``Tbe`` (m, 4, 4) corrected by S(p[12:18]) (``p`` (m, 18); S(ω, v) = [R(ω) | v]); with
-    ``jacobian`` also d pixel / d p (m, 2, 18), in closed form (the tests hold it equal to
-    casadi's automatic derivatives). The board pose is N = X⁻¹ · T_ee_base · Z (eye-in-hand)
-    or X⁻¹ · T_base_ee · Z (eye-to-hand)."""
-    wx, vx, wz, vz, wd, vd = (p[:, 3 * i : 3 * i + 3] for i in range(6))
-    Rwx, Rwz, Rwd = matrix_from_rotvec(wx), matrix_from_rotvec(wz), matrix_from_rotvec(wd)
-    Rx0, tx0, Rz0, tz0 = X0[:3, :3], X0[:3, 3], Z0[:3, :3], Z0[:3, 3]
+    """Pixels (m, 2) of board corners ``P`` (m, 3), corner j seen at station ``st[j]``,
+    through an ideal pinhole ``kk`` (fx, fy, cx, cy). ``x`` = [X and Z as S(·) of X0, Z0
+    (12), each station's robot-pose correction (6 n)] with S(ω, v) = [R(ω) | v]; ``Tbe``
+    (n, 4, 4) the measured robot poses, corrected as Tbe·S(d_i). The board pose is
+    N = X⁻¹ · T_ee_base · Z (eye-in-hand) or X⁻¹ · T_base_ee · Z (eye-to-hand).
+
+    With ``jacobian`` also d pixel / d (x's 12 globals, the corner's station's 6) (m, 2,
+    18), in closed form (the tests hold it equal to casadi's automatic derivatives). Every
+    rotation is built once (globals) or once per station, then gathered per corner."""
+    from calibkit._projection import left_jacobian
+
+    n = len(Tbe)
+    wx, vx, wz, vz = x[0:3], x[3:6], x[6:9], x[9:12]
+    d = x[12:].reshape(n, 6)
+    wd, vd = d[:, :3], d[:, 3:]
+    Rwx, Rwz = matrix_from_rotvec(wx), matrix_from_rotvec(wz)
+    Rwd = matrix_from_rotvec(wd)
     Rb, tb = Tbe[:, :3, :3], Tbe[:, :3, 3]
-
-    def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-        return np.einsum("...ij,...j->...i", A, x)
-
-    zp = mv(Rwz, P) + vz  # S(pz) P
-    q = mv(Rz0, zp) + tz0  # Z P, in the base (eye-to-hand: flange) frame
-    if setup == "eye-in-hand":  # A = (Tbe S(pd))⁻¹
-        w_d = np.einsum("nji,nj->ni", Rb, q - tb) - vd
-        aq = np.einsum("nji,nj->ni", Rwd, w_d)
-        RA = np.swapaxes(Rb @ Rwd, 1, 2)
-    else:  # A = Tbe S(pd)
-        w_d = mv(Rwd, q) + vd
-        aq = mv(Rb, w_d) + tb
-        RA = Rb @ Rwd
-    w_x = np.einsum("ji,nj->ni", Rx0, aq - tx0) - vx
-    c = np.einsum("nji,nj->ni", Rwx, w_x)  # X⁻¹ A Z P, camera frame
+    Rx, tx = X0[:3, :3] @ Rwx, X0[:3, :3] @ vx + X0[:3, 3]
+    Rz, tz = Z0[:3, :3] @ Rwz, Z0[:3, :3] @ vz + Z0[:3, 3]
+    Rm, tm = Rb @ Rwd, np.einsum("nij,nj->ni", Rb, vd) + tb  # true robot poses
+    if setup == "eye-in-hand":  # A = Tm⁻¹
+        RA = np.swapaxes(Rm, 1, 2)
+        tA = -np.einsum("nij,nj->ni", RA, tm)
+    else:  # A = Tm
+        RA, tA = Rm, tm
+    # c = Rxᵀ (RA (Rz P + tz) + tA − tx) = C_i P + c_i per station
+    C = Rx.T @ RA @ Rz
+    cv = np.einsum("ij,nj->ni", Rx.T, np.einsum("nij,j->ni", RA, tz) + tA - tx)
+    c = np.einsum("mij,mj->mi", C[st], P) + cv[st]
     fx, fy, cx, cy = kk
     iz = 1.0 / c[:, 2]
     uv = np.stack([fx * c[:, 0] * iz + cx, fy * c[:, 1] * iz + cy], axis=1)
     if not jacobian:
         return uv, None
-    from calibkit._projection import left_jacobian
-
-    Jl = left_jacobian
-    Rxt = np.swapaxes(Rwx, 1, 2) @ Rx0.T  # d c / d (A Z P)
-    dc = np.empty((len(P), 3, 18))
-    dc[:, :, 0:3] = np.swapaxes(Rwx, 1, 2) @ skew(w_x) @ Jl(wx)
-    dc[:, :, 3:6] = -np.swapaxes(Rwx, 1, 2)
-    RcZ = Rxt @ RA @ Rz0  # d c / d (S(pz) P)
-    dc[:, :, 6:9] = -RcZ @ Rwz @ skew(P) @ Jl(-wz)
-    dc[:, :, 9:12] = RcZ
+    m = len(P)
+    dc = np.empty((m, 3, 18))
+    # X = X0 S(px): c = R(ωx)ᵀ w, w = R(ωx) c  ->  dc/dωx = [c]× R(ωx)ᵀ J_l(ωx)
+    dc[:, :, 0:3] = skew(c) @ (Rwx.T @ left_jacobian(wx[None])[0])
+    dc[:, :, 3:6] = -Rwx.T
+    # Z = Z0 S(pz): d(S(pz) P) = −R(ωz)[P]× J_r(ωz) dωz + dvz, then through Rxᵀ RA Rz0
+    RcZ = Rx.T @ RA @ Z0[:3, :3]  # (n, 3, 3)
+    dc[:, :, 6:9] = -(RcZ @ Rwz)[st] @ skew(P) @ left_jacobian(-wz[None])[0]
+    dc[:, :, 9:12] = RcZ[st]
+    q = np.einsum("ij,mj->mi", Rz, P) + tz  # Z P
     if setup == "eye-in-hand":
+        # A q = R(ωd)ᵀ (Rbᵀ (q − tb) − vd) = R(ωd)ᵀ w_d: d/dωd = [A q]× R(ωd)ᵀ J_l(ωd)
+        aq = np.einsum("mij,mj->mi", RA[st], q) + tA[st]
         Rwdt = np.swapaxes(Rwd, 1, 2)
-        dc[:, :, 12:15] = Rxt @ Rwdt @ skew(w_d) @ Jl(wd)
-        dc[:, :, 15:18] = -Rxt @ Rwdt
+        dc[:, :, 12:15] = Rx.T @ skew(aq) @ (Rwdt @ left_jacobian(wd))[st]
+        dc[:, :, 15:18] = (-Rx.T @ Rwdt)[st]
     else:
-        dc[:, :, 12:15] = -Rxt @ Rb @ Rwd @ skew(q) @ Jl(-wd)
-        dc[:, :, 15:18] = Rxt @ Rb
-    duv = np.zeros((len(P), 2, 3))
+        # A q = Rb (R(ωd) q + vd) + tb: d/dωd = −Rb R(ωd) [q]× J_r(ωd)
+        dc[:, :, 12:15] = -(Rx.T @ Rm)[st] @ skew(q) @ left_jacobian(-wd)[st]
+        dc[:, :, 15:18] = (Rx.T @ Rb)[st]
+    duv = np.zeros((m, 2, 3))
     duv[:, 0, 0] = fx * iz
     duv[:, 0, 2] = -fx * c[:, 0] * iz**2
     duv[:, 1, 1] = fy * iz
@@ -1467,19 +1475,14 @@ def refine_reprojection(
     order = np.argsort(st_idx, kind="stable")  # corners grouped by station (already are)
     assert np.all(order == np.arange(m))
     starts = np.concatenate([[0], np.cumsum(np.bincount(st_idx, minlength=n))[:-1]])
-    Tbe = np.array([s.T_base_ee for s in stations])[st_idx]
+    Tbe = np.array([s.T_base_ee for s in stations])
     kk = np.array([camera.fx, camera.fy, camera.cx, camera.cy])
     s_px, s_r, s_t = sigma0
     x = np.zeros(12 + 6 * n)
     Xc, Zc = X0.copy(), Z0.copy()
 
-    def params(x: np.ndarray) -> np.ndarray:
-        return np.concatenate(
-            [np.repeat(x[None, :12], m, axis=0), x[12:].reshape(n, 6)[st_idx]], axis=1
-        )
-
     def residual(x: np.ndarray) -> np.ndarray:
-        return _reprojection(setup, params(x), Tbe, Xc, Zc, obj, kk, jacobian=False)[0] - obs
+        return _reprojection(setup, x, st_idx, Tbe, Xc, Zc, obj, kk, jacobian=False)[0] - obs
 
     def cost(r: np.ndarray, x: np.ndarray, s: np.ndarray) -> float:
         d = x[12:].reshape(n, 6)
@@ -1493,7 +1496,7 @@ def refine_reprojection(
         x: np.ndarray, s: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Residuals (m, 2), whitened per-corner Jacobians (m, 2, 18), JᵀJ and Jᵀr (block-built)."""
-        uv, Jp = _reprojection(setup, params(x), Tbe, Xc, Zc, obj, kk, jacobian=True)
+        uv, Jp = _reprojection(setup, x, st_idx, Tbe, Xc, Zc, obj, kk, jacobian=True)
         assert Jp is not None
         r = uv - obs
         J = Jp / s[0]

@@ -226,3 +226,49 @@ def test_lattice_noise_estimate():
     est = [lattice_rms_px(g, p + rng.normal(0, 0.1, p.shape)) for _ in range(50)]
     assert np.mean(est) == pytest.approx(0.1, rel=0.15)
     assert lattice_rms_px(g, p) < 0.01  # perspective alone is absorbed
+
+
+BIG_CAM = CameraModel(
+    K=np.array([[2250.0, 0, 962.0], [0, 2249.0, 601.0], [0, 0, 1]]),
+    dist=[-0.09, 0.12, 3e-4, -2e-4, -0.03],
+    model="plumb_bob",
+    width=1928,
+    height=1208,
+)
+
+
+@pytest.fixture(scope="module")
+def big_board(tmp_path_factory):
+    """One rendered 1928x1208 view of a 28x17 board (10 mm squares) and its truth."""
+    from calibkit.targets import TargetSpec
+
+    spec = TargetSpec(
+        type="checkerboard", name="cb28x17", inner_corners=(28, 17), square_size_m=0.010
+    )
+    rng = np.random.default_rng(7)
+    T = random_board_pose(spec, BIG_CAM, rng, distance_m=(0.35, 0.45))
+    img = BoardRenderer(BIG_CAM, spec).render(T, rng, noise_sigma=1.0, blur_sigma_px=0.8)
+    p = tmp_path_factory.mktemp("big") / "big.png"
+    cv2.imwrite(str(p), img)
+    truth = BIG_CAM.project(transform_points(T, spec.object_points(np.arange(28 * 17))))
+    return spec, p, img, truth
+
+
+def test_large_board_corners_accurate(big_board):
+    spec, p, _, truth = big_board
+    obs = detect_image(p, spec)
+    assert isinstance(obs, ViewObservation) and obs.method == "checkerboard_classic"
+    err = np.linalg.norm(obs.image_points - truth, axis=1)
+    assert np.sqrt(np.mean(err**2)) < 0.05 and err.max() < 0.2
+
+
+@pytest.mark.parametrize("blur", [0.8, 2.0])
+def test_large_board_edge_width_from_patches_matches_whole_region(big_board, monkeypatch, blur):
+    import calibkit.detect as det
+
+    _, _, img, truth = big_board
+    g = cv2.GaussianBlur(img, (0, 0), blur)
+    patches = det.edge_width_px(g, truth)
+    monkeypatch.setattr(det, "EDGE_FULL_ROI_PIXELS", float("inf"))
+    whole = det.edge_width_px(g, truth)
+    assert abs(patches / whole - 1) < 0.03, (patches, whole)

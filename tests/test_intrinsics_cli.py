@@ -213,3 +213,27 @@ def test_bad_output_extension(tmp_path, dataset):
         str(tmp_path / "c.txt"),
     )
     assert_one_line_error(code, err, "camera files end in")
+
+
+def test_detector_option(tmp_path, dataset):
+    """--detector classic finds what a plain findChessboardCorners script finds; the
+    default also keeps a board cut by the image border, as a partial board."""
+    data, _ = dataset
+    imgs = tmp_path / "imgs"
+    shutil.copytree(data / "images", imgs)
+    cut = cv2.imread(str(sorted(imgs.glob("*.png"))[0]), cv2.IMREAD_GRAYSCALE)
+    x = int(np.median(np.nonzero(cut < 60)[1]))  # through the board's dark squares
+    cut[:, x:] = 128
+    cv2.imwrite(str(imgs / "zz_cut.png"), cut)
+    views = {}
+    for det in ("auto", "classic"):
+        out = tmp_path / f"{det}.yaml"
+        code, _, err = run_cli("-q", "intrinsics", "--target", str(TARGET), "--images", str(imgs),
+                               "-o", str(out), "--detector", det)  # fmt: skip
+        assert code == 0, err
+        views[det] = read_yaml(out)["n_views"]
+    n = len(list((data / "images").glob("*.png")))
+    assert views == {"auto": n + 1, "classic": n}, views
+    code, _, err = run_cli("intrinsics", "--target", str(TARGET), "--images", str(imgs),
+                           "-o", str(tmp_path / "x.yaml"), "--detector", "fast")  # fmt: skip
+    assert code == 2 and "fast" in err

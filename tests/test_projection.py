@@ -111,30 +111,25 @@ def test_handeye_reprojection_jacobian_matches_casadi(setup):
     from calibkit.handeye import _reprojection
 
     rng = np.random.default_rng(5 if setup == "eye-in-hand" else 6)
-    m = 40
+    n, m = 7, 60
     X0 = make_transform(matrix_from_rotvec([0.1, -0.2, 1.4]), [0.03, -0.05, 0.08])
-    Tbe = make_transform(matrix_from_rotvec(rng.normal(0, 0.8, (m, 3))), rng.normal(0, 0.3, (m, 3)))
-    # a board 0.6 m in front of the camera at every station: Z = M⁻¹ X N
+    Tbe = make_transform(matrix_from_rotvec(rng.normal(0, 0.8, (n, 3))), rng.normal(0, 0.3, (n, 3)))
+    # a board 0.6 m in front of the camera at station 0: Z = M X N
     N = make_transform(matrix_from_rotvec(rng.normal(0, 0.2, 3)), [0.02, -0.03, 0.6])
     M0 = Tbe[0] if setup == "eye-in-hand" else invert_transform(Tbe[0])
     Z0 = M0 @ X0 @ N
-    p = rng.normal(0, 0.02, (m, 18))
+    x = rng.normal(0, 0.02, 12 + 6 * n)
+    st = np.sort(rng.integers(0, n, m))
     P = np.c_[rng.uniform(-0.1, 0.1, (m, 2)), np.zeros(m)]
     kk = np.array([910.0, 908.0, 640.0, 360.0])
-    uv, J = _reprojection(setup, p, Tbe, X0, Z0, P, kk, jacobian=True)
+    uv, J = _reprojection(setup, x, st, Tbe, X0, Z0, P, kk, jacobian=True)
     f = casadi_handeye_reprojection(setup)
-    for i in range(m):
+    for j in range(m):
+        i = st[j]
+        p = np.r_[x[:12], x[12 + 6 * i : 18 + 6 * i]]
         u0, J0 = f(
-            p[i],
-            Tbe[i, :3, :3],
-            Tbe[i, :3, 3],
-            X0[:3, :3],
-            X0[:3, 3],
-            Z0[:3, :3],
-            Z0[:3, 3],
-            P[i],
-            kk,
+            p, Tbe[i, :3, :3], Tbe[i, :3, 3], X0[:3, :3], X0[:3, 3], Z0[:3, :3], Z0[:3, 3], P[j], kk
         )
-        assert np.allclose(uv[i], np.asarray(u0).ravel(), atol=1e-8)
+        assert np.allclose(uv[j], np.asarray(u0).ravel(), atol=1e-8)
         J0 = np.asarray(J0)
-        assert np.abs(J[i] - J0).max() < 1e-8 * np.abs(J0).max(), (i, np.abs(J[i] - J0).max())
+        assert np.abs(J[j] - J0).max() < 1e-8 * np.abs(J0).max(), (j, np.abs(J[j] - J0).max())

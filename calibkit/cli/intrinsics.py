@@ -82,6 +82,16 @@ Examples:
     help="Reject images whose edge width (px, ≈2.5 σ of blur) exceeds this.",
 )
 @click.option(
+    "--detector",
+    type=click.Choice(["auto", "classic", "sb"]),
+    default="auto",
+    show_default=True,
+    help="Checkerboards: auto = findChessboardCorners, then the sector detector "
+    "(findChessboardCornersSB) where it fails or fits the lattice poorly, then a partial "
+    "board; classic = findChessboardCorners only (what a plain OpenCV script finds, faster "
+    "on images where the board is hard to find); sb = the sector detector only.",
+)
+@click.option(
     "--report",
     "report_dir",
     type=click.Path(file_okay=False, path_type=Path),
@@ -125,6 +135,7 @@ def intrinsics(
     view_threshold,
     no_view_weights,
     max_edge_width,
+    detector,
     report_dir,
     camera_name,
     jobs,
@@ -153,7 +164,9 @@ def intrinsics(
         fix_principal_point=fix_principal_point, corner_threshold_sigma=corner_threshold,
         view_threshold_ratio=view_threshold, view_weights=not no_view_weights,
     )  # fmt: skip
-    detect = DetectOptions(max_edge_width_px=max_edge_width, max_pixels=max_pixels)
+    detect = DetectOptions(
+        max_edge_width_px=max_edge_width, max_pixels=max_pixels, detector=detector
+    )
     with obj.progress(None, "detecting") as bar:
         run = calibrate_from_images(
             target_path, images, options=opts, detect_options=detect,
