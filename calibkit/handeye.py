@@ -497,6 +497,29 @@ def _chi2_6_quantile(p: float) -> float:
     return 0.5 * (lo + hi)
 
 
+#: Random subsets the residual consensus draws at least (then as many as its inlier share needs).
+MIN_HYPOTHESES = 8
+
+
+def _inlier_share(t: np.ndarray, r: np.ndarray, limit: float) -> float:
+    """Share of stations a solution's residuals (mm, deg) agree with: χ²₆ score within
+    ``limit``, σ per axis from the median residual norm (χ with 3 dof: 1.538 σ)."""
+    sig_t = max(float(np.median(t)) / 1.5382, 1e-6)
+    sig_r = max(float(np.median(r)) / 1.5382, 1e-9)
+    return float(np.mean((t / sig_t) ** 2 + (r / sig_r) ** 2 <= limit))
+
+
+def _subsets_needed(w: float, m: int, p_fail: float) -> int:
+    """Random m-subsets to draw so that one holds only agreeing stations (share ``w``)
+    with probability 1 − ``p_fail`` (the RANSAC count log p / log(1 − wᵐ))."""
+    good = w**m
+    if good >= 1.0 - 1e-12:
+        return 1
+    if good <= 1e-12:
+        return 1 << 30
+    return int(np.ceil(np.log(p_fail) / np.log1p(-good)))
+
+
 def residual_outliers(
     setup: str,
     stations: Sequence[Station],
@@ -510,7 +533,10 @@ def residual_outliers(
     A least-median-of-squares search over random half-size subsets (closed-form AX = ZB
     per subset) finds the solution most stations agree with; each station's residual
     ``Z⁻¹ M_i X N_i`` (translation mm at the board, rotation deg) is scored in units of
-    the noise σ of the agreeing stations, χ² with 6 degrees of freedom; stations beyond
+    the noise σ of the agreeing stations, χ² with 6 degrees of freedom (the search draws
+    at least :data:`MIN_HYPOTHESES` subsets, and stops once the best solution's share of
+    agreeing stations says an all-agreeing subset was drawn with 1 − ``p_false``, at
+    most ``n_hypotheses``); stations beyond
     the ``1 − p_false`` quantile are removed and the solution refitted, until stable.
     At most ⌊(n − 1) / 2⌋ stations are removed. Returns the removed indices, every
     station's score √χ² (σ units) and the noise σ (mm, deg per axis) of the kept ones.
@@ -541,7 +567,11 @@ def residual_outliers(
     rng = np.random.default_rng(seed)
     m = max(5, (n + 1) // 2)
     best, best_cost = full, float(np.median((t0 / st) ** 2 + (r0 / sr) ** 2))
-    for _ in range(n_hypotheses):
+    limit = _chi2_6_quantile(1.0 - p_false)
+    needed = _subsets_needed(_inlier_share(t0, r0, limit), m, p_false)
+    for k in range(n_hypotheses):
+        if k >= max(MIN_HYPOTHESES, needed):
+            break  # adaptive stop: an all-agreeing subset has been drawn with 1 − p_false
         sol = fit(np.sort(rng.choice(n, size=m, replace=False)))
         if sol is None:
             continue
@@ -549,10 +579,10 @@ def residual_outliers(
         cost = float(np.median((t / st) ** 2 + (r / sr) ** 2))
         if cost < best_cost:
             best, best_cost = sol, cost
+            needed = _subsets_needed(_inlier_share(t, r, limit), m, p_false)
     # Noise per axis from the median residual norm of the consensus (χ with 3 dof: 1.538 σ).
     t, r = resid(best)
     sig_t, sig_r = max(float(np.median(t)) / 1.5382, 1e-6), max(float(np.median(r)) / 1.5382, 1e-9)
-    limit = _chi2_6_quantile(1.0 - p_false)
     cap = (n - 1) // 2
     removed: list[int] = []
     for _ in range(6):
