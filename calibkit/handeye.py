@@ -1504,7 +1504,7 @@ def refine_reprojection(
     m = len(obj)
     order = np.argsort(st_idx, kind="stable")  # corners grouped by station (already are)
     assert np.all(order == np.arange(m))
-    starts = np.concatenate([[0], np.cumsum(np.bincount(st_idx, minlength=n))[:-1]])
+    bounds = np.concatenate([[0], np.cumsum(np.bincount(st_idx, minlength=n))])
     Tbe = np.array([s.T_base_ee for s in stations])
     kk = np.array([camera.fx, camera.fy, camera.cx, camera.cy])
     s_px, s_r, s_t = sigma0
@@ -1531,23 +1531,23 @@ def refine_reprojection(
         r = uv - obs
         J = Jp / s[0]
         rw = r / s[0]
-        Jg, Jd = J[:, :, :12], J[:, :, 12:]
         N = 12 + 6 * n
         A = np.zeros((N, N))
         g = np.zeros(N)
-        A[:12, :12] = np.einsum("nik,nil->kl", Jg, Jg)
-        g[:12] = np.einsum("nik,ni->k", Jg, rw)
-        Agd = np.add.reduceat(np.einsum("nik,nil->nkl", Jg, Jd), starts, axis=0)
-        Add = np.add.reduceat(np.einsum("nik,nil->nkl", Jd, Jd), starts, axis=0)
-        gd = np.add.reduceat(np.einsum("nik,ni->nk", Jd, rw), starts, axis=0)
         d = x[12:].reshape(n, 6)
         pw = np.array([1 / s[1] ** 2] * 3 + [1 / s[2] ** 2] * 3)
+        # corners are grouped by station: one (2 m_i x 18) block product per station
         for i in range(n):
+            Ji = J[bounds[i] : bounds[i + 1]].reshape(-1, 18)
+            Hi = Ji.T @ Ji
+            gi = Ji.T @ rw[bounds[i] : bounds[i + 1]].reshape(-1)
             c = 12 + 6 * i
-            A[:12, c : c + 6] = Agd[i]
-            A[c : c + 6, :12] = Agd[i].T
-            A[c : c + 6, c : c + 6] = Add[i] + np.diag(pw)
-            g[c : c + 6] = gd[i] + pw * d[i]
+            A[:12, :12] += Hi[:12, :12]
+            g[:12] += gi[:12]
+            A[:12, c : c + 6] = Hi[:12, 12:]
+            A[c : c + 6, :12] = Hi[12:, :12]
+            A[c : c + 6, c : c + 6] = Hi[12:, 12:] + np.diag(pw)
+            g[c : c + 6] = gi[12:] + pw * d[i]
         return r, J, A, g
 
     info: dict[str, Any] = {}
@@ -1556,7 +1556,7 @@ def refine_reprojection(
         lam = 1e-3
         r = residual(x)
         c = cost(r, x, sig)
-        rel = 1.0
+        gain = np.inf
         for _it in range(50):
             _, _, A, g = normal(x, sig)
             improved = False
@@ -1565,13 +1565,14 @@ def refine_reprojection(
                 rn = residual(x + step)
                 cn = cost(rn, x + step, sig)
                 if cn <= c:
-                    rel = (c - cn) / max(c, 1e-300)
+                    gain = c - cn  # in χ² units: the cost is whitened
                     x, r, c = x + step, rn, cn
                     lam = max(lam / 3, 1e-12)
                     improved = True
                     break
                 lam *= 5
-            if not improved or rel < 1e-10:
+            # converged when the step gained < 1e-3 χ²: the solution moved < 0.03σ
+            if not improved or gain < 1e-3:
                 break
         # Variance components: group SSR over redundancy, with h_ii from the 18 columns each corner touches.
         r, J, A, _ = normal(x, sig)
@@ -1583,8 +1584,8 @@ def refine_reprojection(
         for i in range(n):
             cols = np.r_[0:12, 12 + 6 * i : 18 + 6 * i]
             Si = Ainv[np.ix_(cols, cols)]
-            Ji = J[starts[i] : starts[i] + np.sum(st_idx == i)].reshape(-1, 18)
-            h_px += float(np.einsum("rk,kl,rl->", Ji, Si, Ji))
+            Ji = J[bounds[i] : bounds[i + 1]].reshape(-1, 18)
+            h_px += float(np.sum((Ji @ Si) * Ji))
         d = x[12:].reshape(n, 6)
         pdiag = np.diag(Ainv)[12:].reshape(n, 6)
         h_r = float(np.sum(pdiag[:, :3]) / sig[1] ** 2)
