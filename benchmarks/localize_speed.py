@@ -21,7 +21,7 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from calibkit.localize import ESTIMATORS, estimate
+from calibkit.localize import ESTIMATORS, estimate, weighted_centroid_many
 from calibkit.synthetic import SCENE_CAMERA, render_scene_frame
 
 CAM = SCENE_CAMERA
@@ -88,6 +88,15 @@ def main() -> None:
             )
             if m == "weighted_centroid":
                 t_wc = dt
+        boxes_arr = [np.array(boxes, dtype=float) for _, boxes in frames]
+        t0 = time.perf_counter()
+        for (depth, _), arr in zip(frames, boxes_arr, strict=True):
+            weighted_centroid_many(CAM, depth, arr)
+        dt = time.perf_counter() - t0
+        print(
+            f"  weighted_centroid, a frame's boxes at once (as calibkit localize runs it): "
+            f"{args.frames / dt:8.1f} frames/s (target >= 200: {'PASS' if args.frames / dt >= 200 else 'MISS'})"
+        )
         n = max(3, args.frames // 10)
         t0 = time.perf_counter()
         for depth, boxes in frames[:n]:
@@ -138,12 +147,15 @@ def whole_process(frames: list, n: int) -> None:
             assert code == 0
 
         run("warm_depth", "warm_labels", "warm.csv")
-        t0 = time.perf_counter()
-        run("depth", "labels", "points.csv")
-        dt = time.perf_counter() - t0
+        rates = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            run("depth", "labels", "points.csv")
+            rates.append(n / (time.perf_counter() - t0))
+    med = sorted(rates)[1]
     print(
         f"  whole process (calibkit localize, {n} PNG frames x 20 boxes, decode + estimate + write): "
-        f"{n / dt:6.1f} frames/s (target >= 150: {'PASS' if n / dt >= 150 else 'MISS'})"
+        f"{med:6.1f} frames/s, median of 3 ({min(rates):.0f}-{max(rates):.0f}) (target >= 150: {'PASS' if med >= 150 else 'MISS'})"
     )
 
 

@@ -89,8 +89,7 @@ def read_yolo_labels(path: str | os.PathLike[str], image_size: tuple[int, int]) 
             conf = float(s[5]) if len(s) == 6 else 1.0
         except ValueError:
             raise InputError(f"{p}: line {lineno}: not numbers: {line.strip()!r}") from None
-        vals = np.array([cx, cy, bw, bh])
-        if not np.all(np.isfinite(vals)) or np.any(vals < 0) or np.any(vals > 1.5):
+        if not all(0.0 <= v <= 1.5 for v in (cx, cy, bw, bh)):  # NaN fails too
             raise InputError(
                 f"{p}: line {lineno}: YOLO coordinates are normalised to [0, 1], got {line.strip()!r}"
             )

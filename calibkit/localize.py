@@ -29,7 +29,7 @@ import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -179,16 +179,16 @@ def est_weighted_centroid(
     min_valid_ratio: float = 0.3,
     **_: Any,
 ) -> Estimate:
-    if depth_reference not in ("mean", "median"):
-        raise InputError(f"depth reference {depth_reference!r}: use mean (as published) or median")
-    if not (kappa_m > 0 and sigma_frac > 0):
-        raise InputError(f"kappa ({kappa_m}) and sigma ({sigma_frac}) must be positive")
+    _weighted_centroid_check(kappa_m, sigma_frac, depth_reference)
     b = np.asarray(box, float)
     X0, Y0, X1, Y1 = _box_window(depth, b)
     d = depth[Y0:Y1, X0:X1]
-    g = camera.normalized_grid[Y0:Y1, X0:X1]
-    whole_grid = camera.normalized_grid_finite
-    ok = d > 0 if whole_grid else (d > 0) & np.isfinite(g[..., 0])  # NaN depth compares False
+    # Pixels without depth (NaN compares False) or without a ray (0 in the moment grid's
+    # last column, e.g. beyond a fisheye's field) carry no weight.
+    G = camera.ray_moments_grid[Y0:Y1, X0:X1]
+    ok = d > 0
+    if not camera.normalized_grid_finite:
+        ok &= G[..., 2] > 0
     n_ok = int(np.count_nonzero(ok))
     ratio = n_ok / d.size
     if ratio < min_valid_ratio or n_ok == 0:
@@ -199,25 +199,147 @@ def est_weighted_centroid(
         )
     uc, vc = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
     sigma = sigma_frac * (b[2] - b[0])
-    dz = np.where(ok, d, 0.0)
-    dbar = float(dz.sum()) / n_ok if depth_reference == "mean" else float(np.median(d[ok]))
+    # float32 weights (the depth's own precision; SIMD exp), float64 sums (BLAS)
+    f32 = np.float32
+    dz = np.where(ok, d, f32(0.0)).astype(f32, copy=False)
+    dbar = (
+        float(dz.sum(dtype=np.float64)) / n_ok
+        if depth_reference == "mean"
+        else float(np.median(d[ok]))
+    )
     # Weights on the whole window (zero where there is no depth); the spatial part is separable.
-    wu = np.exp(-((np.arange(X0, X1) - uc) ** 2) / (2 * sigma**2))
-    wv = np.exp(-((np.arange(Y0, Y1) - vc) ** 2) / (2 * sigma**2))
-    w = np.outer(wv, wu) * np.exp(-np.abs(dz - dbar) / kappa_m)
-    w[~ok] = 0.0
-    wz = w * dz
-    if whole_grid:  # no NaN in the grid: the zero weights already drop the holes
-        gx, gy = g[..., 0], g[..., 1]
-    else:
-        gx = np.where(ok, g[..., 0], 0.0)
-        gy = np.where(ok, g[..., 1], 0.0)
-    sw = float(w.sum())
-    p = np.array([float((wz * gx).sum()), float((wz * gy).sum()), float(wz.sum())]) / sw
-    second = float((wz * dz * (gx * gx + gy * gy + 1.0)).sum()) / sw  # E|P|²
+    wu = np.exp(-((np.arange(X0, X1) - uc) ** 2) / (2 * sigma**2)).astype(f32)
+    wv = np.exp(-((np.arange(Y0, Y1) - vc) ** 2) / (2 * sigma**2)).astype(f32)
+    w = np.exp(np.abs(dz - f32(dbar)) * f32(-1.0 / kappa_m))
+    w *= wv[:, None]
+    w *= wu[None, :]
+    w *= ok
+    wz = (w * dz).astype(np.float64)
+    sw = float(w.sum(dtype=np.float64))
+    # Σ w z (x, y, x² + y² + 1) and Σ w z² (x² + y² + 1) = Σ w |P|², against the moment grid
+    Gf = G.reshape(-1, 3)
+    m1 = wz.reshape(-1) @ Gf
+    p = np.array([m1[0], m1[1], float(wz.sum())]) / sw
+    second = float((wz * dz).reshape(-1) @ Gf[:, 2]) / sw  # E|P|²
     return Estimate(
         p, "ok", ratio, "surface", spread_m=float(np.sqrt(max(second - float(p @ p), 0.0)))
     )
+
+
+def _weighted_centroid_check(kappa_m: float, sigma_frac: float, depth_reference: str) -> None:
+    if depth_reference not in ("mean", "median"):
+        raise InputError(f"depth reference {depth_reference!r}: use mean (as published) or median")
+    if not (kappa_m > 0 and sigma_frac > 0):
+        raise InputError(f"kappa ({kappa_m}) and sigma ({sigma_frac}) must be positive")
+
+
+def weighted_centroid_many(
+    camera: CameraModel,
+    depth: np.ndarray,
+    boxes: np.ndarray,
+    *,
+    kappa_m: float = 0.025,
+    sigma_frac: float = 0.25,
+    min_valid_ratio: float = 0.3,
+) -> list[Estimate]:
+    """:func:`est_weighted_centroid` (mean depth reference) of many boxes (k, 4) of one
+    frame at once, the same numbers (to 1e-12 relative): the windows are gathered into
+    one array padded to the largest box of a size group, so the per-box work is a few
+    whole-array operations instead of ~25 small ones (3-4x faster at 20 boxes). Every box
+    must lie (partly) in the image: :func:`_box_window` of each is the caller's check."""
+    _weighted_centroid_check(kappa_m, sigma_frac, "mean")
+    boxes = np.asarray(boxes, float).reshape(-1, 4)
+    win = np.array([_box_window(depth, b) for b in boxes], dtype=np.int64).reshape(-1, 4)
+    return _wc_windows(camera, depth, boxes, win, kappa_m, sigma_frac, min_valid_ratio)
+
+
+def _wc_windows(
+    camera: CameraModel,
+    depth: np.ndarray,
+    boxes: np.ndarray,
+    win: np.ndarray,
+    kappa_m: float,
+    sigma_frac: float,
+    min_valid_ratio: float,
+) -> list[Estimate]:
+    """:func:`weighted_centroid_many` of boxes whose windows (k, 4) are known: one padded
+    group while padding at most triples the work, else groups of areas within 2x."""
+    area = (win[:, 2] - win[:, 0]) * (win[:, 3] - win[:, 1])
+    padded = len(win) * int((win[:, 3] - win[:, 1]).max()) * int((win[:, 2] - win[:, 0]).max())
+    if padded <= 3 * int(area.sum()):
+        return _wc_group(camera, depth, boxes, win, kappa_m, sigma_frac, min_valid_ratio)
+    out: list[Estimate | None] = [None] * len(boxes)
+    order = np.argsort(area, kind="stable")
+    start = 0
+    while start < len(order):
+        stop = start + 1
+        while stop < len(order) and area[order[stop]] <= 2 * area[order[start]]:
+            stop += 1
+        idx = order[start:stop]
+        for i, e in zip(idx, _wc_group(camera, depth, boxes[idx], win[idx], kappa_m,
+                                       sigma_frac, min_valid_ratio), strict=True):  # fmt: skip
+            out[int(i)] = e
+        start = stop
+    return cast(list[Estimate], out)
+
+
+def _wc_group(
+    camera: CameraModel,
+    depth: np.ndarray,
+    b: np.ndarray,
+    win: np.ndarray,
+    kappa_m: float,
+    sigma_frac: float,
+    min_valid_ratio: float,
+) -> list[Estimate]:
+    f32 = np.float32
+    X0, Y0, X1, Y1 = win.T
+    hs, ws = Y1 - Y0, X1 - X0
+    Hm, Wm = int(hs.max()), int(ws.max())
+    h, w = depth.shape
+    # Each box's window is an (Hm, Wm) slice, shifted inward where it would leave the
+    # image; the pixels outside the box itself are masked.
+    sy, sx = np.minimum(Y0, h - Hm), np.minimum(X0, w - Wm)
+    rows = sy[:, None] + np.arange(Hm)  # (k, Hm) image rows of the slices
+    cols = sx[:, None] + np.arange(Wm)
+    inside = ((rows >= Y0[:, None]) & (rows < Y1[:, None]))[:, :, None] & (
+        (cols >= X0[:, None]) & (cols < X1[:, None])
+    )[:, None, :]
+    grid = camera.ray_moments_grid
+    D = np.stack([depth[y : y + Hm, x : x + Wm] for y, x in zip(sy, sx, strict=True)])
+    G = np.stack([grid[y : y + Hm, x : x + Wm] for y, x in zip(sy, sx, strict=True)])
+    ok = (D > 0) & inside
+    if not camera.normalized_grid_finite:
+        ok &= G[..., 2] > 0
+    n_ok = np.count_nonzero(ok, axis=(1, 2))
+    ratio = n_ok / (hs * ws)
+    dz = np.where(ok, D, f32(0.0)).astype(f32, copy=False)
+    dbar = dz.sum(axis=(1, 2), dtype=np.float64) / np.maximum(n_ok, 1)
+    uc, vc = 0.5 * (b[:, 0] + b[:, 2]), 0.5 * (b[:, 1] + b[:, 3])
+    sigma = sigma_frac * (b[:, 2] - b[:, 0])
+    wu = np.exp(-((cols - uc[:, None]) ** 2) / (2 * sigma[:, None] ** 2)).astype(f32)
+    wv = np.exp(-((rows - vc[:, None]) ** 2) / (2 * sigma[:, None] ** 2)).astype(f32)
+    wt = np.exp(np.abs(dz - dbar.astype(f32)[:, None, None]) * f32(-1.0 / kappa_m))
+    wt *= wv[:, :, None]
+    wt *= wu[:, None, :]
+    wt *= ok
+    wz = (wt * dz).astype(np.float64)
+    sw = wt.sum(axis=(1, 2), dtype=np.float64)
+    k = len(b)
+    m1 = (wz.reshape(k, 1, -1) @ G.reshape(k, -1, 3))[:, 0]  # Σ w z (x, y, x² + y² + 1)
+    sz = wz.sum(axis=(1, 2))
+    second = np.einsum("kij,kij,kij->k", wz, dz, G[..., 2])  # Σ w z² (x² + y² + 1)
+    res = []
+    for j in range(k):
+        if ratio[j] < min_valid_ratio or n_ok[j] == 0:
+            res.append(_reject(
+                f"only {100 * ratio[j]:.0f} % of the box has depth (< {100 * min_valid_ratio:.0f} %)",
+                float(ratio[j]), "surface"))  # fmt: skip
+            continue
+        p = np.array([m1[j, 0], m1[j, 1], sz[j]]) / sw[j]
+        spread = float(np.sqrt(max(second[j] / sw[j] - float(p @ p), 0.0)))
+        res.append(Estimate(p, "ok", float(ratio[j]), "surface", spread_m=spread))
+    return res
 
 
 #: Weight of the curvature evidence (plane-fit residual / sphere-fit residual) in the
@@ -737,6 +859,49 @@ class BoxFilter:
         return ""
 
 
+def _batched(
+    camera: CameraModel,
+    depth: np.ndarray,
+    boxes: Sequence[Any],
+    method: str,
+    keep: BoxFilter,
+    params: Mapping[str, Any],
+) -> dict[int, Estimate]:
+    """The estimates :func:`weighted_centroid_many` makes at once for a frame's boxes
+    (by box index); empty for other estimators, the median depth reference, or options
+    the per-box estimator refuses (which then says why, box by box)."""
+    if estimator_name(method) != "weighted_centroid" or depth.shape != (
+        camera.height,
+        camera.width,
+    ):
+        return {}
+    opts = {k: params[k] for k in ("kappa_m", "sigma_frac", "min_valid_ratio") if k in params}
+    try:
+        _weighted_centroid_check(opts.get("kappa_m", 0.025), opts.get("sigma_frac", 0.25),
+                                 params.get("depth_reference", "mean"))  # fmt: skip
+    except InputError:
+        return {}
+    if params.get("depth_reference", "mean") != "mean":
+        return {}
+    idx, arr, win = [], [], []
+    for k, b in enumerate(boxes):
+        if keep.before(b):
+            continue
+        a = b.as_array()
+        try:
+            win.append(_box_window(depth, a))
+        except InputError:
+            continue  # the per-box path gives the reason
+        idx.append(k)
+        arr.append(a)
+    if not idx:
+        return {}
+    est = _wc_windows(camera, depth, np.array(arr, dtype=float), np.array(win, dtype=np.int64),
+                      opts.get("kappa_m", 0.025), opts.get("sigma_frac", 0.25),
+                      opts.get("min_valid_ratio", 0.3))  # fmt: skip
+    return dict(zip(idx, est, strict=True))
+
+
 def locate_boxes(
     camera: CameraModel,
     depth: np.ndarray,
@@ -756,13 +921,14 @@ def locate_boxes(
     are also carried into those frames. ``params`` go to the estimator."""
     keep = box_filter or BoxFilter()
     out = []
+    batched = _batched(camera, depth, boxes, method, keep, params)
     for k, b in enumerate(boxes):
         why = keep.before(b)
         try:
             if why:
                 e = _reject(why, float("nan"), "")
             else:
-                e = estimate(method, camera, depth, b.as_array(), **params)
+                e = batched.get(k) or estimate(method, camera, depth, b.as_array(), **params)
                 late = keep.after(e.p_cam) if e.status == "ok" else ""
                 if late:
                     e = _reject(late, e.valid_ratio, e.truth)
@@ -800,6 +966,25 @@ def _prefetched(
             futs[i] = None  # type: ignore[call-overload]  # release the image
 
 
+def _locate_one(
+    camera: CameraModel,
+    depth: np.ndarray,
+    path: Path,
+    frame: str,
+    boxes: Sequence[Any],
+    method: str,
+    T: np.ndarray | None,
+    T_tool: np.ndarray | None,
+    params: Mapping[str, Any],
+) -> list[Located]:
+    if depth.shape != (camera.height, camera.width):
+        raise InputError(
+            f"{path}: depth image is {depth.shape[1]}x{depth.shape[0]}, the camera is {camera.width}x{camera.height}"
+        )
+    return locate_boxes(camera, depth, boxes, method, T_base_cam=T, frame=frame,
+                        T_tool_base=T_tool, **params)  # fmt: skip
+
+
 def locate_frames(
     camera: CameraModel,
     depths: Mapping[str, Path],
@@ -811,7 +996,10 @@ def locate_frames(
     **params: Any,
 ) -> LocalizationResult:
     """Locate every box of every frame (frames in sorted order): depth images by frame
-    name, boxes by frame name, the frame chain to the base (and tool) frame."""
+    name, boxes by frame name, the frame chain to the base (and tool) frame. Depth
+    images are decoded ahead in threads (:func:`_prefetched`); worker processes were
+    tried and were slower on a 2-thread VM (decoding and the estimators are bound by
+    memory bandwidth there, not by the GIL)."""
     fc = chain or FrameChain()
     unknown = sorted(set(boxes) - set(depths))
     if unknown:
@@ -820,17 +1008,14 @@ def locate_frames(
     fc.check_frames(frames)
     rows: list[Located] = []
     poses = {}
-    for frame, depth in zip(
-        frames, _prefetched(frames, depths, depth_scale_m_per_unit), strict=True
-    ):
-        if depth.shape != (camera.height, camera.width):
-            raise InputError(
-                f"{depths[frame]}: depth image is {depth.shape[1]}x{depth.shape[0]}, the camera is {camera.width}x{camera.height}"
-            )
+    for frame in frames:
         T = fc.T_base_cam(frame)
         if T is not None:
             poses[frame] = T
-        rows += locate_boxes(camera, depth, boxes[frame], method, T_base_cam=T, frame=frame,
-                             T_tool_base=fc.T_tool_base(frame), **params)  # fmt: skip
+    for frame, depth in zip(
+        frames, _prefetched(frames, depths, depth_scale_m_per_unit), strict=True
+    ):
+        rows += _locate_one(camera, depth, depths[frame], frame, boxes[frame], method,
+                            fc.T_base_cam(frame), fc.T_tool_base(frame), params)  # fmt: skip
     return LocalizationResult(method, fc.frame_name, tuple(rows), tuple(frames),
                               fc.T_ee_tool is not None, poses)  # fmt: skip

@@ -466,3 +466,64 @@ def test_cli_bad_handeye_files(tmp_path):
         )
         assert_one_line_error(code, err, needle)
     assert not (tmp_path / "p.csv").exists() and not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("model", ["plumb_bob", "fisheye"])
+def test_batched_weighted_centroid_equals_per_box(model):
+    """A frame's boxes at once (weighted_centroid_many, what locate_boxes uses) give the
+    per-box estimator's numbers and rejections: boxes of mixed sizes (one padded group
+    and size groups), cut by the image border, nearly without depth; and a fisheye whose
+    grid has no ray beyond its field."""
+    from calibkit.camera import CameraModel
+    from calibkit.detectors import Box
+    from calibkit.localize import (
+        _box_window,
+        est_weighted_centroid,
+        locate_boxes,
+        weighted_centroid_many,
+    )
+
+    cam = CAM
+    if model == "fisheye":
+        cam = CameraModel(K=np.array([[150.0, 0, CAM.cx], [0, 150.0, CAM.cy], [0, 0, 1]]),
+                          dist=[0.02, -0.01, 0.004, -0.001], model="fisheye",
+                          width=CAM.width, height=CAM.height)  # fmt: skip
+    rng = np.random.default_rng(12)
+    n_checked = n_rejected = 0
+    for _ in range(4):
+        depth = render_scene_frame(CAM, rng, occlusion="moderate")["depth_m"].copy()
+        depth[:60, :] = np.nan  # a band without depth: sparse boxes there are rejected
+        for size_spread in ((40, 60), (8, 200)):  # one padded group / several groups
+            c = rng.uniform([-30, -30], [CAM.width + 30, CAM.height + 30], (25, 2))
+            s = rng.uniform(*size_spread, (25, 2))
+            boxes = np.c_[c - s, c + s * rng.uniform(0.5, 1.5, (25, 1))]
+            inside = []
+            for b in boxes:
+                try:
+                    _box_window(depth, b)
+                    inside.append(b)
+                except InputError:
+                    pass
+            many = weighted_centroid_many(cam, depth, np.array(inside))
+            for b, e in zip(inside, many, strict=True):
+                one = est_weighted_centroid(cam, depth, b)
+                assert (one.status, one.reason) == (e.status, e.reason)
+                if one.status == "ok":
+                    assert np.allclose(e.p_cam, one.p_cam, rtol=1e-10, atol=0)
+                    assert e.spread_m == pytest.approx(one.spread_m, rel=1e-8, abs=1e-12)
+                    n_checked += 1
+                else:
+                    n_rejected += 1
+            # through locate_boxes, with boxes outside the image among them
+            objs = [Box(*map(float, b), 0, 1.0) for b in boxes]
+            rows = locate_boxes(cam, depth, objs, "weighted_centroid")
+            for r, b in zip(rows, boxes, strict=True):
+                try:
+                    ref = est_weighted_centroid(cam, depth, b)
+                except InputError as exc:
+                    assert r.status == "rejected" and r.reason == str(exc)
+                    continue
+                assert r.status == ref.status and np.allclose(
+                    r.p_cam, ref.p_cam, rtol=1e-10, equal_nan=True
+                )
+    assert n_checked > 50 and n_rejected > 3, (n_checked, n_rejected)

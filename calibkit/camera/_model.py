@@ -281,6 +281,18 @@ class CameraModel:
         return out
 
     @functools.cached_property
+    def ray_moments_grid(self) -> np.ndarray:
+        """Per pixel ``(x, y, x² + y² + 1)`` of :attr:`normalized_grid` (0 where the pixel
+        has no ray), shape (height, width, 3), contiguous: the weighted sums of a depth
+        window against it are a point's coordinates and its squared norm (one BLAS
+        product per window)."""
+        g = np.nan_to_num(self.normalized_grid, nan=0.0)
+        m = np.concatenate([g, (g[..., :1] ** 2 + g[..., 1:] ** 2 + 1.0)], axis=-1)
+        m = np.ascontiguousarray(m)
+        m.setflags(write=False)
+        return m
+
+    @functools.cached_property
     def normalized_grid_finite(self) -> bool:
         """Whether every pixel of :attr:`normalized_grid` has a ray (no NaN)."""
         return bool(np.isfinite(self.normalized_grid).all())
