@@ -154,6 +154,17 @@ def convert_file(
         )  # fmt: skip
     from calibkit.camera import detect_camera_format, load_camera_document, save_camera
 
+    if to == "opencv-stereo":
+        import numpy as np
+
+        from calibkit.camera import load_stereo_pair, save_stereo_opencv
+
+        left, right, T = load_stereo_pair(s, fmt=from_)
+        save_stereo_opencv(d, left, right, T)
+        return Conversion(
+            str(s), str(d), "camera", from_ or detect_camera_format(s), "opencv-stereo", 2,
+            f"stereo pair {left.width}x{left.height}, baseline {1000 * float(np.linalg.norm(T[:3, 3])):.1f} mm",
+        )  # fmt: skip
     camera, _ = load_camera_document(s, fmt=from_, camera_name=camera_name)
     extra = dict(provenance or {})
     if rostopic is not None:

@@ -192,6 +192,68 @@ def test_opencv_stereo_file(tmp_path: Path, ext: str) -> None:
     assert code == 0 and load_camera(tmp_path / "r.yaml").fx == 705
 
 
+@pytest.mark.parametrize("ext", ["yml", "xml"])
+def test_opencv_stereo_written_and_read_by_opencv(tmp_path: Path, ext: str) -> None:
+    """--to opencv-stereo: a Kalibr camchain's cam0/cam1 (cam1 T_cn_cnm1) become K1 D1 K2
+    D2 R T, which OpenCV's FileStorage reads and stereoRectify accepts, and which calibkit
+    reads back to the same cameras and T_right_left."""
+    import cv2
+
+    from calibkit.camera import load_stereo_pair
+    from calibkit.geometry import make_transform, matrix_from_rotvec
+
+    T = make_transform(matrix_from_rotvec([0.01, -0.02, 0.005]), [-0.11, 0.002, 0.001])
+    chain = {
+        "cam0": {"camera_model": "pinhole", "intrinsics": [700.0, 701.0, 640.0, 360.0],
+                 "distortion_model": "radtan", "distortion_coeffs": [-0.1, 0.02, 1e-3, -1e-3],
+                 "resolution": [1280, 720], "rostopic": "/cam0/image_raw"},
+        "cam1": {"camera_model": "pinhole", "intrinsics": [705.0, 704.0, 630.0, 355.0],
+                 "distortion_model": "radtan", "distortion_coeffs": [-0.12, 0.03, 0.0, 2e-4],
+                 "resolution": [1280, 720], "rostopic": "/cam1/image_raw",
+                 "T_cn_cnm1": T.tolist()},
+    }  # fmt: skip
+    src = tmp_path / "camchain.yaml"
+    src.write_text(yaml.safe_dump(chain))
+    dst = tmp_path / f"stereo.{ext}"
+    code, out, err = run_cli("convert", str(src), str(dst), "--to", "opencv-stereo")
+    assert code == 0, err
+    fs = cv2.FileStorage(str(dst), cv2.FILE_STORAGE_READ)
+    K1, D1, K2, D2 = (fs.getNode(k).mat() for k in ("K1", "D1", "K2", "D2"))
+    R, Tv = fs.getNode("R").mat(), fs.getNode("T").mat()
+    size = (int(fs.getNode("image_width").real()), int(fs.getNode("image_height").real()))
+    fs.release()
+    assert size == (1280, 720) and K1[0, 0] == 700 and K2[1, 1] == 704
+    np.testing.assert_allclose(D2.ravel(), [-0.12, 0.03, 0.0, 2e-4, 0.0])
+    np.testing.assert_allclose(R, T[:3, :3], atol=1e-15)
+    np.testing.assert_allclose(Tv.ravel(), T[:3, 3], atol=1e-15)
+    R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(K1, D1, K2, D2, size, R, Tv)
+    assert abs(P2[0, 3] / P2[0, 0] - (-np.linalg.norm(Tv))) < 1e-9  # baseline in P2
+    left, right, T_back = load_stereo_pair(dst)
+    assert (left.fx, right.fx) == (700, 705) and left.model == right.model == "plumb_bob"
+    np.testing.assert_allclose(T_back, T, atol=1e-15)
+    # the stereo file converts to itself
+    code, _, err = run_cli(
+        "convert", str(dst), str(tmp_path / f"again.{ext}"), "--to", "opencv-stereo"
+    )
+    assert code == 0, err
+    np.testing.assert_allclose(load_stereo_pair(tmp_path / f"again.{ext}")[2], T, atol=1e-15)
+    # refused: a fisheye pair, a camchain without the extrinsic, a single camera
+    chain["cam0"]["distortion_model"] = "equidistant"
+    src.write_text(yaml.safe_dump(chain))
+    code, _, err = run_cli("convert", str(src), str(tmp_path / "f.yml"), "--to", "opencv-stereo")
+    assert_one_line_error(code, err, "fisheye")
+    chain["cam0"]["distortion_model"] = "radtan"
+    del chain["cam1"]["T_cn_cnm1"]
+    src.write_text(yaml.safe_dump(chain))
+    code, _, err = run_cli("convert", str(src), str(tmp_path / "g.yml"), "--to", "opencv-stereo")
+    assert_one_line_error(code, err, "T_cn_cnm1")
+    mono = tmp_path / "mono.yaml"
+    save_camera(mono, left)
+    code, _, err = run_cli("convert", str(mono), str(tmp_path / "h.yml"), "--to", "opencv-stereo")
+    assert_one_line_error(code, err, "not a stereo file")
+    assert not any((tmp_path / n).exists() for n in ("f.yml", "g.yml", "h.yml"))
+
+
 def test_visp_models(tmp_path: Path) -> None:
     """ViSP: a distorted camera gets no perspectiveProjWithoutDistortion model; kdu is fitted
     on pixels (its inverse within a pixel over a 640x480 image with kud = -0.2); a fisheye

@@ -5,7 +5,9 @@
 * Camera files — ROS camera_info YAML, OpenCV FileStorage, JSON, RealSense, Kalibr,
   mrcal, ViSP — are one registry in :mod:`calibkit.camera._files`:
   :func:`load_camera`, :func:`load_camera_document`, :func:`save_camera`,
-  :func:`detect_camera_format` and :func:`register_camera_format` for a new format.
+  :func:`detect_camera_format` and :func:`register_camera_format` for a new format;
+  stereo pairs (OpenCV ``K1 D1 K2 D2 R T``, Kalibr cam0/cam1) by :func:`load_stereo_pair`
+  and :func:`save_stereo_opencv`.
 
 Everything public is re-exported here (``from calibkit.camera import load_camera``).
 """
@@ -26,8 +28,10 @@ from calibkit.camera._files import (
     is_visp_camera_xml,
     load_camera,
     load_camera_document,
+    load_stereo_pair,
     register_camera_format,
     save_camera,
+    save_stereo_opencv,
 )
 from calibkit.camera._model import (
     DISTORTION_MODELS,
@@ -55,7 +59,9 @@ __all__ = [
     "is_visp_camera_xml",
     "load_camera",
     "load_camera_document",
+    "load_stereo_pair",
     "register_camera_format",
     "save_camera",
+    "save_stereo_opencv",
     "solve_board_pose",
 ]

@@ -449,6 +449,90 @@ def _write_opencv(path: Path, camera: CameraModel, extra: dict[str, Any]) -> Non
             fs.release()
 
 
+def load_stereo_pair(
+    path: str | os.PathLike[str], *, fmt: str | None = None
+) -> tuple[CameraModel, CameraModel, np.ndarray]:
+    """The two cameras of a stereo file and ``T_right_left`` (4x4, m: maps left-camera
+    points into the right camera; OpenCV's [R | T], Kalibr's cam1 ``T_cn_cnm1``): an
+    OpenCV stereo file (``K1 D1 K2 D2 R T``) or a Kalibr camchain (cam0 = left, cam1 =
+    right)."""
+    from calibkit.geometry import check_transform
+    from calibkit.paths import input_file
+
+    p = input_file(path, "stereo camera file")
+    probe = Probe(p)
+    name = fmt or detect_camera_format(p)
+    if name == "kalibr":
+        doc = probe.yaml
+        left = camera_from_kalibr(doc, source=str(p), camera="cam0")
+        right = camera_from_kalibr(doc, source=str(p), camera="cam1")
+        T = (doc.get("cam1") or {}).get("T_cn_cnm1")
+        if T is None:
+            raise InputError(
+                f"{p}: cam1 has no T_cn_cnm1 (the pose of cam0 in cam1): not a stereo chain"
+            )
+        T = check_transform(np.asarray(T, float).reshape(4, 4), source=f"{p}: cam1 T_cn_cnm1")
+        return left, right, T
+    if name in ("opencv", "ros") and _looks_stereo(probe.text):
+        doc = _read_filestorage(p)
+        left, extra = _stereo_camera(doc, str(p), "left")
+        right, _ = _stereo_camera(doc, str(p), "right")
+        if "T_right_left" not in extra:
+            raise InputError(
+                f"{p}: the stereo file has no R and T (the pose of the left camera in the right)"
+            )
+        return left, right, extra["T_right_left"]
+    raise InputError(
+        f"{p}: not a stereo file (an OpenCV K1 D1 K2 D2 R T file or a Kalibr camchain with cam0 and cam1)"
+    )
+
+
+def save_stereo_opencv(
+    path: str | os.PathLike[str],
+    left: CameraModel,
+    right: CameraModel,
+    T_right_left: np.ndarray,
+) -> None:
+    """Write an OpenCV stereo FileStorage file (YAML or XML by the extension): the keys
+    ``stereoCalibrate`` scripts and ``stereoRectify`` use — ``image_width``,
+    ``image_height``, ``K1 D1 K2 D2`` and ``R``, ``T`` with x_right = R x_left + T (T in
+    metres). Atomic. Refused: fisheye cameras (the file cannot say so, and OpenCV's
+    pinhole functions would read them as 4 radial-tangential coefficients) and cameras of
+    different image sizes (``stereoRectify`` takes one)."""
+    import cv2
+
+    from calibkit.geometry import check_transform
+    from calibkit.io import atomic_path
+
+    dst = Path(path)
+    if dst.suffix.lower() not in (".yaml", ".yml", ".xml"):
+        raise InputError(f"{dst}: OpenCV FileStorage files end in .yaml, .yml or .xml")
+    for cam in (left, right):
+        if cam.model == "fisheye":
+            raise InputError(
+                f"{cam.name}: a fisheye camera: an OpenCV stereo file cannot say so (its D "
+                "would be read as radial-tangential coefficients); keep it in a Kalibr camchain"
+            )
+    if left.size != right.size:
+        raise InputError(
+            f"the cameras differ in size ({left.width}x{left.height} and {right.width}x{right.height}); "
+            "an OpenCV stereo file holds one image size"
+        )
+    T = check_transform(np.asarray(T_right_left, float), source="T_right_left")
+    with atomic_path(dst) as tmp:
+        fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE)
+        try:
+            fs.write("image_width", left.width)
+            fs.write("image_height", left.height)
+            for i, cam in ((1, left), (2, right)):
+                fs.write(f"K{i}", cam.K)
+                fs.write(f"D{i}", cam.dist.reshape(1, -1))
+            fs.write("R", T[:3, :3])
+            fs.write("T", T[:3, 3].reshape(3, 1))
+        finally:
+            fs.release()
+
+
 def _write_text(path: Path, text: str) -> None:
     from calibkit.io import atomic_write
 

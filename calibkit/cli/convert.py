@@ -18,6 +18,7 @@ Examples:
   calibkit convert rs.json camera.yaml                    # RealSense intrinsics -> ROS
   calibkit convert camchain.yaml cam1.yaml --camera-name cam1   # Kalibr -> ROS
   calibkit convert stereo.yml right.yaml --camera-name right    # OpenCV K1 D1 K2 D2 R T
+  calibkit convert camchain.yaml stereo.yml --to opencv-stereo  # Kalibr cam0, cam1 -> K1 D1 K2 D2 R T
   calibkit convert camera.yaml camera.cameramodel         # ROS -> mrcal
   calibkit convert camera.yaml camchain.yaml --to kalibr --rostopic /cam0/image_raw
   calibkit convert poses.csv poses_T.csv --to matrix      # quaternion -> 4x4 rows
@@ -43,7 +44,9 @@ Examples:
     "--to",
     "to",
     metavar="FMT",
-    help=f"Output format. Cameras: {CAMERA_HELP}. Poses: {POSE_HELP}.",
+    help=f"Output format. Cameras: {CAMERA_HELP}; opencv-stereo: both cameras of a stereo "
+    "file (OpenCV K1 D1 K2 D2 R T, or a Kalibr camchain's cam0 and cam1) as an OpenCV "
+    f"stereo file. Poses: {POSE_HELP}.",
 )
 @click.option(
     "--euler-seq",
