@@ -215,7 +215,7 @@ def test_opencv_stereo_written_and_read_by_opencv(tmp_path: Path, ext: str) -> N
     src = tmp_path / "camchain.yaml"
     src.write_text(yaml.safe_dump(chain))
     dst = tmp_path / f"stereo.{ext}"
-    code, out, err = run_cli("convert", str(src), str(dst), "--to", "opencv-stereo")
+    code, _, err = run_cli("convert", str(src), str(dst), "--to", "opencv-stereo")
     assert code == 0, err
     fs = cv2.FileStorage(str(dst), cv2.FILE_STORAGE_READ)
     K1, D1, K2, D2 = (fs.getNode(k).mat() for k in ("K1", "D1", "K2", "D2"))
@@ -226,7 +226,7 @@ def test_opencv_stereo_written_and_read_by_opencv(tmp_path: Path, ext: str) -> N
     np.testing.assert_allclose(D2.ravel(), [-0.12, 0.03, 0.0, 2e-4, 0.0])
     np.testing.assert_allclose(R, T[:3, :3], atol=1e-15)
     np.testing.assert_allclose(Tv.ravel(), T[:3, 3], atol=1e-15)
-    R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(K1, D1, K2, D2, size, R, Tv)
+    P2 = cv2.stereoRectify(K1, D1, K2, D2, size, R, Tv)[3]
     assert abs(P2[0, 3] / P2[0, 0] - (-np.linalg.norm(Tv))) < 1e-9  # baseline in P2
     left, right, T_back = load_stereo_pair(dst)
     assert (left.fx, right.fx) == (700, 705) and left.model == right.model == "plumb_bob"
