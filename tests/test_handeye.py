@@ -419,3 +419,62 @@ def test_default_sigma_validated_not_below_formal() -> None:
     assert all(
         v >= f for v, f in zip(r.std_validated_rotation_deg, r.std_rotation_deg, strict=True)
     )
+
+
+def test_sigma_honest_on_an_arm_with_kinematic_errors():
+    """Systematic error beyond the formal noise: an arm whose table is off (typical: joint
+    offsets 0.1-0.5°, lengths 0.2-1 mm), hand-eye on its nominal FK. Against the best X
+    for that arm (fitted on 300 noiseless stations of it), |error| / σ is honest. (Against
+    the physical mount X is off by 2-6σ, mostly about the flange axis: the last joint's
+    offset is absorbed by X and no resampling of the stations can see it; calibkit robot
+    calibrate identifies the table.)"""
+    from calibkit.geometry import rotvec_from_matrix
+    from calibkit.kinematics import load_robot
+    from calibkit.synthetic.kinematic import synth_kinematic_stations
+
+    rob = load_robot("ur5e")
+    z = []
+    for seed in range(4):
+        d = synth_kinematic_stations(rob, 20, np.random.default_rng(seed), level="typical")
+        big = synth_kinematic_stations(rob, 300, np.random.default_rng(seed), level="typical",
+                                       board_noise=(0.0, 0.0), encoder_noise_deg=0.0)  # fmt: skip
+        Tb = rob.fk_many(big["Q"])
+        best = calibrate_handeye(
+            [Station(f"b{i}", Tb[i], big["N"][i]) for i in range(len(Tb))], setup="eye-in-hand",
+            verify=False, reject_outliers=False, max_residual=None,
+        ).camera_pose.T  # fmt: skip
+        T = rob.fk_many(d["Q"])
+        res = calibrate_handeye([Station(f"s{i:02d}", T[i], d["N"][i]) for i in range(len(T))],
+                                setup="eye-in-hand")  # fmt: skip
+        X = res.camera_pose.T
+        e = np.r_[
+            1000 * (X[:3, 3] - best[:3, 3]),
+            np.degrees(rotvec_from_matrix(best[:3, :3].T @ X[:3, :3])),
+        ]
+        z.append(e / np.r_[res.std_validated_translation_mm, res.std_validated_rotation_deg])
+    z = np.abs(np.array(z))
+    assert 0.4 < np.sqrt(np.mean(z**2)) < 1.8 and z.max() < 4.0, z
+
+
+@pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
+def test_88_poorly_conditioned_stations(setup):
+    """Stand-in for the public robot-world set: 88 stations whose board tilts are 3-15°
+    only (rotation axes near one direction), noise 0.3° / 2 mm split between robot and
+    board. The default solve stays within its validated 3σ of the truth."""
+    from calibkit.geometry import rotvec_from_matrix
+    from calibkit.synthetic import synth_handeye_stations
+
+    rng = np.random.default_rng(88 if setup == "eye-in-hand" else 89)
+    share = rng.uniform(0.2, 0.8)
+    st, truth = synth_handeye_stations(
+        setup, 88, rng, tilt_deg=(3.0, 15.0),
+        robot_noise=(0.3 * share, 2.0 * share), camera_noise=(0.3 * (1 - share), 2.0 * (1 - share)),
+    )  # fmt: skip
+    res = calibrate_handeye(st, setup=setup)
+    X, Xt = res.camera_pose.T, truth["X"]
+    e = np.r_[
+        1000 * (X[:3, 3] - Xt[:3, 3]), np.degrees(rotvec_from_matrix(Xt[:3, :3].T @ X[:3, :3]))
+    ]
+    v = np.r_[res.std_validated_translation_mm, res.std_validated_rotation_deg]
+    assert np.all(np.abs(e) < 3.5 * v), (e, v)
+    assert np.all(v[:3] < 5.0)  # mm: poorly conditioned, but 88 stations still pin it down

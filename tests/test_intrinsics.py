@@ -268,3 +268,35 @@ def test_projection_uncertainty_reported(rng):
     assert 0 < pu["centre_px"] < pu["max_px"] < 5
     d = res.to_dict()
     assert d["std"]["fx"] == res.std["fx"] and "per_view_rms_px" in d
+
+
+@pytest.mark.parametrize("seed", [31, 32])
+def test_wide_fisheye_periphery_kept_and_sigma_honest(tmp_path, seed):
+    """Stand-in for the real ~185° fisheye sets: a rendered 800x503 Kannala-Brandt camera
+    (intrinsics and k1..k4 drawn at random within a real lens's ranges), boards held close
+    so the periphery is covered. The outer corners are kept (rejection ≤ 1 %, no view
+    dropped) and fx, fy, cx, cy land within their validated 3σ."""
+    import dataclasses as dc
+
+    from calibkit.detect import detect_images, list_images
+    from calibkit.synthetic import INTRINSICS_PRESETS, make_intrinsics_dataset
+
+    rng = np.random.default_rng(seed)
+    fx = rng.uniform(260, 320)
+    cam = CameraModel(
+        K=np.array([[fx, 0, 400 + rng.uniform(-8, 8)], [0, fx * rng.uniform(0.995, 1.005), 251.5 + rng.uniform(-8, 8)], [0, 0, 1]]),
+        dist=[rng.uniform(-0.05, 0.03), rng.uniform(-0.03, 0.01), rng.uniform(-0.005, 0.008), rng.uniform(-0.002, 0.002)],
+        model="fisheye", width=800, height=503,
+    )  # fmt: skip
+    preset = dc.replace(INTRINSICS_PRESETS["fisheye"], camera=cam)
+    make_intrinsics_dataset(tmp_path, CHECKER, rng, preset=preset)
+    det = detect_images(list_images(tmp_path / "images"), CHECKER)
+    res = calibrate(det.views, det.image_size, options=CalibrationOptions(model="fisheye"))
+    n_corners = sum(len(v.ids) for v in det.views)
+    assert len(res.rejected_corners) <= 0.01 * n_corners and not res.rejected_views
+    assert len(det.views) >= 14
+    truth = {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy}
+    for k, t in truth.items():
+        got = res.params[res.param_names.index(k)]
+        assert abs(got - t) < 3 * res.std_validated[k], (k, got, t, res.std_validated[k])
+    assert abs(res.params[0] / cam.fx - 1) < 0.003

@@ -264,11 +264,12 @@ def target_show(spec_path: Path) -> None:
 )
 @click.option(
     "--preset",
-    type=click.Choice(["clean", "clutter", "hard"]),
+    type=click.Choice(["clean", "clutter", "hard", "fisheye"]),
     default="clean",
     show_default=True,
     help="clean: good views of a 720p camera; clutter: the same in a cluttered scene; "
-    "hard: wide-angle lens, defocus, glare, partial boards, clutter.",
+    "hard: wide-angle lens, defocus, glare, partial boards, clutter; fisheye: an 800x503 "
+    "Kannala-Brandt lens (~160°) with boards close, covering its periphery.",
 )
 @click.option(
     "--camera",

@@ -260,6 +260,15 @@ _CAM_WIDE = CameraModel(
     name="synth_wide",
 )
 
+_CAM_FISHEYE = CameraModel(
+    K=np.array([[290.0, 0.0, 400.3], [0.0, 289.4, 252.1], [0.0, 0.0, 1.0]]),
+    dist=np.array([-0.03, -0.02, 0.004, 6e-4]),
+    model="fisheye",
+    width=800,
+    height=503,
+    name="synth_fisheye",
+)
+
 INTRINSICS_PRESETS: dict[str, IntrinsicsPreset] = {
     # A RealSense-class colour camera, good views.
     "clean": IntrinsicsPreset(camera=_CAM_720),
@@ -275,6 +284,11 @@ INTRINSICS_PRESETS: dict[str, IntrinsicsPreset] = {
     ),
     # Good views in a cluttered scene (detection cost as in real images).
     "clutter": IntrinsicsPreset(camera=_CAM_720, clutter=True),
+    # An 800x503 Kannala-Brandt fisheye (~160° across), boards held close so that the
+    # periphery, where the distortion is strongest, is covered (as in ROS's fisheye set).
+    "fisheye": IntrinsicsPreset(
+        camera=_CAM_FISHEYE, n_views=24, distance_m=(0.08, 0.3), tilt_deg=(5.0, 40.0)
+    ),
 }
 
 
