@@ -326,9 +326,21 @@ def _MN(setup: str, stations: Sequence[Station]) -> tuple[np.ndarray, np.ndarray
     return M, N
 
 
+#: Station pairs the closed forms and the consensus screens use at most: all n(n − 1)/2
+#: up to 250 stations; beyond, a fixed random subset (each station still in ~2 · MAX / n
+#: pairs), so thousands of stations (a pose stream) cost seconds and megabytes, not
+#: minutes and gigabytes.
+MAX_PAIRS = 31_125
+
+
 def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i < j) of ``n`` stations: all of them, or :data:`MAX_PAIRS` drawn
+    without replacement by a generator seeded with ``n`` (the same stations, the same pairs)."""
     i, j = np.triu_indices(n, 1)
-    return i, j
+    if len(i) <= MAX_PAIRS:
+        return i, j
+    pick = np.sort(np.random.default_rng(n).choice(len(i), MAX_PAIRS, replace=False))
+    return i[pick], j[pick]
 
 
 def _AB(
