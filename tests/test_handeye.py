@@ -478,3 +478,20 @@ def test_88_poorly_conditioned_stations(setup):
     v = np.r_[res.std_validated_translation_mm, res.std_validated_rotation_deg]
     assert np.all(np.abs(e) < 3.5 * v), (e, v)
     assert np.all(v[:3] < 5.0)  # mm: poorly conditioned, but 88 stations still pin it down
+
+
+def test_many_stations_use_a_subset_of_pairs():
+    """Beyond 250 stations the closed forms and screens take a fixed subset of the station
+    pairs (memory and time stay bounded); the solution is as accurate as the noise allows."""
+    from calibkit import handeye
+
+    n = 400
+    i, j = handeye._pairs(n)
+    assert len(i) == handeye.MAX_PAIRS < n * (n - 1) // 2 and np.all(i < j)
+    assert np.array_equal(handeye._pairs(n)[1], j)  # deterministic
+    assert np.bincount(np.r_[i, j], minlength=n).min() > 100  # every station in many pairs
+    st, truth = synth_handeye_stations("eye-to-hand", n, np.random.default_rng(4),
+                                       robot_noise=(0.05, 0.3), camera_noise=(0.05, 0.3))  # fmt: skip
+    res = calibrate_handeye(st, setup="eye-to-hand", verify=False)
+    err_mm = 1000 * np.abs(res.camera_pose.T[:3, 3] - truth["X"][:3, 3])
+    assert np.all(err_mm < 4 * np.array(res.std_translation_mm)), (err_mm, res.std_translation_mm)
