@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 import cv2
+from _sets import CAMERA_1928, checkerboard_yaml
 
 from calibkit.camera import load_camera
 from calibkit.cli.main import main as cli
@@ -72,22 +73,6 @@ def plain(d: Path, board_kind: str) -> None:
     cv2.calibrateHandEye(Rg, tg, Rc, tc, method=cv2.CALIB_HAND_EYE_TSAI)
 
 
-CAMERA_1928 = """kind: camera
-image_width: 1928
-image_height: 1208
-camera_name: industrial_1928x1208
-camera_matrix: {rows: 3, cols: 3, data: [2250.0, 0.0, 962.0, 0.0, 2249.0, 601.0, 0.0, 0.0, 1.0]}
-distortion_model: plumb_bob
-distortion_coefficients: {rows: 1, cols: 5, data: [-0.09, 0.12, 0.0003, -0.0002, -0.03]}
-"""
-BOARD_28X17 = """kind: target
-type: checkerboard
-name: checkerboard_28x17_10mm
-inner_corners: [28, 17]
-square_size_m: 0.010
-"""
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stations", type=int, default=20)
@@ -105,7 +90,7 @@ def main() -> None:
             if name == "checkerboard-1928x1208":
                 kind, stations = "checkerboard", 30
                 (Path(tmp) / "cam.yaml").write_text(CAMERA_1928)
-                (Path(tmp) / "board.yaml").write_text(BOARD_28X17)
+                (Path(tmp) / "board.yaml").write_text(checkerboard_yaml(28, 17, 0.010))
                 synth += [
                     "--camera",
                     str(Path(tmp) / "cam.yaml"),

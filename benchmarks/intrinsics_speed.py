@@ -39,6 +39,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _sets import CAMERA_1928, CAMERA_FISHEYE, checkerboard_yaml
+
 PLAIN = """
 import sys, glob, cv2, numpy as np
 folder, out, cols, rows, sq, model = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5]), sys.argv[6]
@@ -62,31 +64,6 @@ fs = cv2.FileStorage(out, cv2.FILE_STORAGE_WRITE); fs.write('camera_matrix', K);
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_FISHEYE = REPO.parent / "shared" / "datasets" / "ros_fisheye_mono" / "images"
-
-CAMERA_1928 = """kind: camera
-image_width: 1928
-image_height: 1208
-camera_name: industrial_1928x1208
-camera_matrix: {rows: 3, cols: 3, data: [2250.0, 0.0, 962.0, 0.0, 2249.0, 601.0, 0.0, 0.0, 1.0]}
-distortion_model: plumb_bob
-distortion_coefficients: {rows: 1, cols: 5, data: [-0.09, 0.12, 0.0003, -0.0002, -0.03]}
-"""
-CAMERA_FISHEYE = """kind: camera
-image_width: 800
-image_height: 503
-camera_name: fisheye_800x503
-camera_matrix: {rows: 3, cols: 3, data: [290.0, 0.0, 400.0, 0.0, 289.0, 252.0, 0.0, 0.0, 1.0]}
-distortion_model: equidistant
-distortion_coefficients: {rows: 1, cols: 4, data: [0.02, -0.01, 0.004, -0.001]}
-"""
-
-
-def target_yaml(cols: int, rows: int, square_m: float) -> str:
-    return (
-        f"kind: target\ntype: checkerboard\nname: checkerboard_{cols}x{rows}\n"
-        f"inner_corners: [{cols}, {rows}]\nsquare_size_m: {square_m}\n"
-    )
-
 
 #: name -> (preset, camera yaml or None, board (cols, rows, square m), views, model)
 SETS: dict[str, tuple[str, str | None, tuple[int, int, float], int, str]] = {
@@ -127,7 +104,7 @@ def prepare(
     """Render set ``name`` under ``d``: (image folder, target file, model, board)."""
     preset, camera, board, views, model = SETS[name]
     target = d / f"{name}_target.yaml"
-    target.write_text(target_yaml(*board))
+    target.write_text(checkerboard_yaml(*board))
     cmd = [*calibkit, "synth", "intrinsics", "--out", str(d / name), "--preset", preset]
     cmd += ["--views", str(views), "--seed", "1", "--target", str(target)]
     if camera:
@@ -159,7 +136,7 @@ def main() -> None:
                     "fisheye",
                     (8, 6, 0.108),
                 )
-                target.write_text(target_yaml(*board))
+                target.write_text(checkerboard_yaml(*board))
             else:
                 images, target, model, board = prepare(name, d, calibkit)
             ck = [*calibkit, "intrinsics", "--target", str(target), "--images", str(images)]

@@ -180,50 +180,10 @@ def est_weighted_centroid(
     **_: Any,
 ) -> Estimate:
     _weighted_centroid_check(kappa_m, sigma_frac, depth_reference)
-    b = np.asarray(box, float)
-    X0, Y0, X1, Y1 = _box_window(depth, b)
-    d = depth[Y0:Y1, X0:X1]
-    # Pixels without depth (NaN compares False) or without a ray (0 in the moment grid's
-    # last column, e.g. beyond a fisheye's field) carry no weight.
-    G = camera.ray_moments_grid[Y0:Y1, X0:X1]
-    ok = d > 0
-    if not camera.normalized_grid_finite:
-        ok &= G[..., 2] > 0
-    n_ok = int(np.count_nonzero(ok))
-    ratio = n_ok / d.size
-    if ratio < min_valid_ratio or n_ok == 0:
-        return _reject(
-            f"only {100 * ratio:.0f} % of the box has depth (< {100 * min_valid_ratio:.0f} %)",
-            ratio,
-            "surface",
-        )
-    uc, vc = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
-    sigma = sigma_frac * (b[2] - b[0])
-    # float32 weights (the depth's own precision; SIMD exp), float64 sums (BLAS)
-    f32 = np.float32
-    dz = np.where(ok, d, f32(0.0)).astype(f32, copy=False)
-    dbar = (
-        float(dz.sum(dtype=np.float64)) / n_ok
-        if depth_reference == "mean"
-        else float(np.median(d[ok]))
-    )
-    # Weights on the whole window (zero where there is no depth); the spatial part is separable.
-    wu = np.exp(-((np.arange(X0, X1) - uc) ** 2) / (2 * sigma**2)).astype(f32)
-    wv = np.exp(-((np.arange(Y0, Y1) - vc) ** 2) / (2 * sigma**2)).astype(f32)
-    w = np.exp(np.abs(dz - f32(dbar)) * f32(-1.0 / kappa_m))
-    w *= wv[:, None]
-    w *= wu[None, :]
-    w *= ok
-    wz = (w * dz).astype(np.float64)
-    sw = float(w.sum(dtype=np.float64))
-    # Σ w z (x, y, x² + y² + 1) and Σ w z² (x² + y² + 1) = Σ w |P|², against the moment grid
-    Gf = G.reshape(-1, 3)
-    m1 = wz.reshape(-1) @ Gf
-    p = np.array([m1[0], m1[1], float(wz.sum())]) / sw
-    second = float((wz * dz).reshape(-1) @ Gf[:, 2]) / sw  # E|P|²
-    return Estimate(
-        p, "ok", ratio, "surface", spread_m=float(np.sqrt(max(second - float(p @ p), 0.0)))
-    )
+    b = np.asarray(box, float).reshape(1, 4)
+    win = np.array([_box_window(depth, b[0])], dtype=np.int64)
+    return _wc_group(camera, depth, b, win, kappa_m, sigma_frac, min_valid_ratio,
+                     median=depth_reference == "median")[0]  # fmt: skip
 
 
 def _weighted_centroid_check(kappa_m: float, sigma_frac: float, depth_reference: str) -> None:
@@ -291,7 +251,15 @@ def _wc_group(
     kappa_m: float,
     sigma_frac: float,
     min_valid_ratio: float,
+    *,
+    median: bool = False,
 ) -> list[Estimate]:
+    """The weighted centroid of boxes ``b`` (k, 4) with windows ``win`` (k, 4): each
+    window an (Hm, Wm) slice of the depth and of the ray-moment grid, padded to the
+    group's largest box and masked. Pixels without depth (NaN compares False) or without
+    a ray (0 in the moment grid's last column, e.g. beyond a fisheye's field) carry no
+    weight. Weights are float32 (the depth's own precision; SIMD exp), sums float64.
+    ``median``: the depth reference is each box's median depth, not its mean."""
     f32 = np.float32
     X0, Y0, X1, Y1 = win.T
     hs, ws = Y1 - Y0, X1 - X0
@@ -315,6 +283,8 @@ def _wc_group(
     ratio = n_ok / (hs * ws)
     dz = np.where(ok, D, f32(0.0)).astype(f32, copy=False)
     dbar = dz.sum(axis=(1, 2), dtype=np.float64) / np.maximum(n_ok, 1)
+    if median:
+        dbar = np.array([float(np.median(D[j][ok[j]])) if n_ok[j] else 0.0 for j in range(len(b))])
     uc, vc = 0.5 * (b[:, 0] + b[:, 2]), 0.5 * (b[:, 1] + b[:, 3])
     sigma = sigma_frac * (b[:, 2] - b[:, 0])
     wu = np.exp(-((cols - uc[:, None]) ** 2) / (2 * sigma[:, None] ** 2)).astype(f32)

@@ -527,3 +527,39 @@ def test_batched_weighted_centroid_equals_per_box(model):
                     r.p_cam, ref.p_cam, rtol=1e-10, equal_nan=True
                 )
     assert n_checked > 50 and n_rejected > 3, (n_checked, n_rejected)
+
+
+def test_weighted_centroid_matches_the_published_formula():
+    """Against a direct float64 transcription of the estimator (Gaussian spatial weight
+    σ = w/4 about the box centre times exp(-|z - z̄| / κ), z̄ the mean valid depth, rays
+    from the undistorted pixel grid): agreement to 1e-6 m and the same spread."""
+    from calibkit.localize import est_weighted_centroid
+
+    rng = np.random.default_rng(5)
+    depth = render_scene_frame(CAM, rng, occlusion="moderate")["depth_m"]
+    g = CAM.normalized_grid
+    n = 0
+    for c in rng.uniform([60, 60], [CAM.width - 60, CAM.height - 60], (15, 2)):
+        box = np.array([c[0] - 35.3, c[1] - 27.6, c[0] + 31.2, c[1] + 29.9])
+        e = est_weighted_centroid(CAM, depth, box)
+        x0, y0 = int(np.floor(box[0])), int(np.floor(box[1]))
+        x1, y1 = int(np.ceil(box[2])), int(np.ceil(box[3]))
+        d = depth[y0:y1, x0:x1].astype(float)
+        ok = np.isfinite(d) & (d > 0)
+        if e.status != "ok":
+            assert ok.mean() < 0.3
+            continue
+        zbar = d[ok].mean()
+        uu, vv = np.meshgrid(np.arange(x0, x1), np.arange(y0, y1))
+        s = 0.25 * (box[2] - box[0])
+        ucen, vcen = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
+        w = np.exp(-((uu - ucen) ** 2 + (vv - vcen) ** 2) / (2 * s * s)) * np.exp(-np.abs(d - zbar) / 0.025)
+        w = np.where(ok, w, 0.0)
+        z = np.where(ok, d, 0.0)
+        P = np.stack([g[y0:y1, x0:x1, 0] * z, g[y0:y1, x0:x1, 1] * z, z], axis=-1)
+        p = np.einsum("ij,ijk->k", w, P) / w.sum()
+        spread = np.sqrt(np.einsum("ij,ij->", w, np.sum(P**2, axis=-1)) / w.sum() - p @ p)
+        assert np.allclose(e.p_cam, p, atol=1e-6), (e.p_cam, p)
+        assert abs(e.spread_m - spread) < 1e-5
+        n += 1
+    assert n >= 10
