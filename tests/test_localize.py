@@ -553,7 +553,9 @@ def test_weighted_centroid_matches_the_published_formula():
         uu, vv = np.meshgrid(np.arange(x0, x1), np.arange(y0, y1))
         s = 0.25 * (box[2] - box[0])
         ucen, vcen = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
-        w = np.exp(-((uu - ucen) ** 2 + (vv - vcen) ** 2) / (2 * s * s)) * np.exp(-np.abs(d - zbar) / 0.025)
+        w = np.exp(-((uu - ucen) ** 2 + (vv - vcen) ** 2) / (2 * s * s)) * np.exp(
+            -np.abs(d - zbar) / 0.025
+        )
         w = np.where(ok, w, 0.0)
         z = np.where(ok, d, 0.0)
         P = np.stack([g[y0:y1, x0:x1, 0] * z, g[y0:y1, x0:x1, 1] * z, z], axis=-1)
