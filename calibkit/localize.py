@@ -168,13 +168,19 @@ def est_roi_median(
     )
 
 
+#: The weighted centroid's published constants: depth decay κ (m) and the spatial σ as
+#: a fraction of the box width.
+WC_KAPPA_M = 0.025
+WC_SIGMA_FRAC = 0.25
+
+
 def est_weighted_centroid(
     camera: CameraModel,
     depth: np.ndarray,
     box: npt.ArrayLike,
     *,
-    kappa_m: float = 0.025,
-    sigma_frac: float = 0.25,
+    kappa_m: float = WC_KAPPA_M,
+    sigma_frac: float = WC_SIGMA_FRAC,
     depth_reference: str = "mean",
     min_valid_ratio: float = 0.3,
     **_: Any,
@@ -198,8 +204,8 @@ def weighted_centroid_many(
     depth: np.ndarray,
     boxes: np.ndarray,
     *,
-    kappa_m: float = 0.025,
-    sigma_frac: float = 0.25,
+    kappa_m: float = WC_KAPPA_M,
+    sigma_frac: float = WC_SIGMA_FRAC,
     min_valid_ratio: float = 0.3,
 ) -> list[Estimate]:
     """:func:`est_weighted_centroid` (mean depth reference) of many boxes (k, 4) of one
@@ -221,13 +227,16 @@ def _wc_windows(
     kappa_m: float,
     sigma_frac: float,
     min_valid_ratio: float,
+    *,
+    median: bool = False,
 ) -> list[Estimate]:
     """:func:`weighted_centroid_many` of boxes whose windows (k, 4) are known: one padded
     group while padding at most triples the work, else groups of areas within 2x."""
     area = (win[:, 2] - win[:, 0]) * (win[:, 3] - win[:, 1])
     padded = len(win) * int((win[:, 3] - win[:, 1]).max()) * int((win[:, 2] - win[:, 0]).max())
     if padded <= 3 * int(area.sum()):
-        return _wc_group(camera, depth, boxes, win, kappa_m, sigma_frac, min_valid_ratio)
+        return _wc_group(camera, depth, boxes, win, kappa_m, sigma_frac, min_valid_ratio,
+                         median=median)  # fmt: skip
     out: list[Estimate | None] = [None] * len(boxes)
     order = np.argsort(area, kind="stable")
     start = 0
@@ -237,7 +246,7 @@ def _wc_windows(
             stop += 1
         idx = order[start:stop]
         for i, e in zip(idx, _wc_group(camera, depth, boxes[idx], win[idx], kappa_m,
-                                       sigma_frac, min_valid_ratio), strict=True):  # fmt: skip
+                                       sigma_frac, min_valid_ratio, median=median), strict=True):  # fmt: skip
             out[int(i)] = e
         start = stop
     return cast(list[Estimate], out)
@@ -838,20 +847,19 @@ def _batched(
     params: Mapping[str, Any],
 ) -> dict[int, Estimate]:
     """The estimates :func:`weighted_centroid_many` makes at once for a frame's boxes
-    (by box index); empty for other estimators, the median depth reference, or options
-    the per-box estimator refuses (which then says why, box by box)."""
+    (by box index); empty for other estimators or for options the per-box estimator
+    refuses (which then says why, box by box)."""
     if estimator_name(method) != "weighted_centroid" or depth.shape != (
         camera.height,
         camera.width,
     ):
         return {}
-    opts = {k: params[k] for k in ("kappa_m", "sigma_frac", "min_valid_ratio") if k in params}
+    kappa = params.get("kappa_m", WC_KAPPA_M)
+    sigma = params.get("sigma_frac", WC_SIGMA_FRAC)
+    reference = params.get("depth_reference", "mean")
     try:
-        _weighted_centroid_check(opts.get("kappa_m", 0.025), opts.get("sigma_frac", 0.25),
-                                 params.get("depth_reference", "mean"))  # fmt: skip
+        _weighted_centroid_check(kappa, sigma, reference)
     except InputError:
-        return {}
-    if params.get("depth_reference", "mean") != "mean":
         return {}
     idx, arr, win = [], [], []
     for k, b in enumerate(boxes):
@@ -867,8 +875,8 @@ def _batched(
     if not idx:
         return {}
     est = _wc_windows(camera, depth, np.array(arr, dtype=float), np.array(win, dtype=np.int64),
-                      opts.get("kappa_m", 0.025), opts.get("sigma_frac", 0.25),
-                      opts.get("min_valid_ratio", 0.3))  # fmt: skip
+                      kappa, sigma, params.get("min_valid_ratio", 0.3),
+                      median=reference == "median")  # fmt: skip
     return dict(zip(idx, est, strict=True))
 
 

@@ -526,6 +526,11 @@ def test_batched_weighted_centroid_equals_per_box(model):
                 assert r.status == ref.status and np.allclose(
                     r.p_cam, ref.p_cam, rtol=1e-10, equal_nan=True
                 )
+            med = locate_boxes(cam, depth, objs, "weighted_centroid", depth_reference="median")
+            for r, b in zip(med, boxes, strict=True):
+                if r.status == "ok":
+                    ref = est_weighted_centroid(cam, depth, b, depth_reference="median")
+                    assert np.allclose(r.p_cam, ref.p_cam, rtol=1e-10)
     assert n_checked > 50 and n_rejected > 3, (n_checked, n_rejected)
 
 
