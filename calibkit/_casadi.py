@@ -1,4 +1,5 @@
-"""Small casadi expression helpers shared by the solvers (imported only when casadi is)."""
+"""Small casadi expression helpers: the automatic-derivative reference the tests hold the
+closed-form Jacobians (calibkit._projection, the hand-eye reprojection chain) to."""
 
 from __future__ import annotations
 

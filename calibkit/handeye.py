@@ -13,7 +13,8 @@ Solvers (``method``):
 
 * ``refine`` (default for image input) — the reprojection error of every board corner
   minimised over X, Z and a small correction of each robot pose, with closed-form
-  Jacobians (held equal to casadi's automatic derivatives by the tests); corner and robot noise estimated as variance components
+  Jacobians (held equal to casadi's automatic derivatives by the tests); corner and
+  robot noise estimated as variance components
   (:func:`refine_reprojection`), started from ``azb``.
 * ``tsai`` — Tsai & Lenz (1989) from the paper: modified Rodrigues vectors, rotation by
   linear least squares, then translation by linear least squares; over all pairs.

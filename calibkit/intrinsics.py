@@ -5,8 +5,9 @@ derivatives, outlier rejection, uncertainty, coverage and cross-validation.
    absolute-conic constraints (zero skew imposed), extrinsics from each H.
 2. Levenberg–Marquardt on the reprojection error of every corner over the
    intrinsics and all board poses. Jacobians are analytic (``calibkit._projection``,
-   held equal to casadi's automatic derivatives by the tests); a Huber loss (IRLS) limits the pull of bad corners. It
-   stops once a step is known to have landed within 0.01σ of the optimum
+   held equal to casadi's automatic derivatives by the tests); a Huber loss (IRLS)
+   limits the pull of bad corners. It stops once a step is known to have landed within
+   0.01σ of the optimum
    (``_landed``).
 3. Iterative rejection: corners whose residual exceeds ``corner_threshold_sigma``
    times the robust noise estimate (Rayleigh median; never below
