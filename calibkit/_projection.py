@@ -2,8 +2,9 @@
 
 The intrinsics solver (and the image-input hand-eye refinement) evaluates, at every
 Gauss–Newton step, each corner's pixel and its derivatives with respect to the camera's
-intrinsics and its view's pose. Those derivatives are written out here in closed form
-(numpy over all corners at once): for 14 000 corners they cost ~5 ms, where the
+intrinsics and its view's pose. Those derivatives are written out in closed form (numpy
+over all corners at once; the distortion models and their derivatives are the camera's
+own, :func:`calibkit.camera._model.brown_distortion` and ``kannala_brandt_distortion``): for 14 000 corners they cost ~5 ms, where the
 point-wise casadi graph this replaced took ~20 ms. ``tests/test_projection.py`` holds
 them equal to casadi's automatic derivatives of the same expressions (to 1e-9 relative).
 
@@ -19,8 +20,11 @@ frame (``T_cam_board``); with ``view`` each point picks its row of ``poses``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from calibkit.camera._model import brown_distortion, kannala_brandt_distortion
 from calibkit.geometry import matrix_from_rotvec, skew
 
 
@@ -33,86 +37,6 @@ def left_jacobian(rvec: np.ndarray) -> np.ndarray:
     b = np.where(small, 1.0 / 6.0 - th**2 / 120.0, (t - np.sin(t)) / t**3)
     W = skew(rvec)
     return np.eye(3) + a[:, None, None] * W + b[:, None, None] * (W @ W)
-
-
-def _pinhole_distortion(
-    model: str, k: np.ndarray, x: np.ndarray, y: np.ndarray, jacobians: bool
-) -> tuple[np.ndarray, ...]:
-    """Distorted normalised coordinates and, with ``jacobians``, d(xd, yd)/d(x, y)
-    (n, 2, 2) and d(xd, yd)/d(distortion coefficients) (n, 2, nd)."""
-    k1, k2, p1, p2, k3 = k[4:9]
-    r2 = x * x + y * y
-    num = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    if model == "rational":
-        k4, k5, k6 = k[9:12]
-        den = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
-    else:
-        den = np.ones_like(r2)
-    rad = num / den
-    xy = x * y
-    xd = x * rad + 2 * p1 * xy + p2 * (r2 + 2 * x * x)
-    yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * xy
-    if not jacobians:
-        return xd, yd
-    dnum = k1 + r2 * (2 * k2 + 3 * k3 * r2)  # d num / d r²
-    if model == "rational":
-        dden = k4 + r2 * (2 * k5 + 3 * k6 * r2)
-        drad = (dnum * den - num * dden) / den**2
-    else:
-        drad = dnum
-    Jd = np.empty((len(x), 2, 2))
-    Jd[:, 0, 0] = rad + 2 * x * x * drad + 2 * p1 * y + 6 * p2 * x
-    Jd[:, 0, 1] = 2 * x * y * drad + 2 * p1 * x + 2 * p2 * y
-    Jd[:, 1, 0] = 2 * x * y * drad + 2 * p1 * x + 2 * p2 * y
-    Jd[:, 1, 1] = rad + 2 * y * y * drad + 6 * p1 * y + 2 * p2 * x
-    nd = len(k) - 4
-    Jc = np.empty((len(x), 2, nd))
-    r4 = r2 * r2
-    powers = (r2, r4, r4 * r2)
-    for col, p in zip((0, 1, 4), powers, strict=True):  # k1, k2, k3: d rad = r^2i / den
-        Jc[:, 0, col] = x * p / den
-        Jc[:, 1, col] = y * p / den
-    Jc[:, 0, 2], Jc[:, 1, 2] = 2 * xy, r2 + 2 * y * y  # p1
-    Jc[:, 0, 3], Jc[:, 1, 3] = r2 + 2 * x * x, 2 * xy  # p2
-    if model == "rational":
-        for col, p in zip((5, 6, 7), powers, strict=True):  # k4..k6: d rad = -rad r^2i / den
-            Jc[:, 0, col] = -x * rad * p / den
-            Jc[:, 1, col] = -y * rad * p / den
-    return xd, yd, Jd, Jc
-
-
-def _fisheye_distortion(
-    k: np.ndarray, x: np.ndarray, y: np.ndarray, jacobians: bool
-) -> tuple[np.ndarray, ...]:
-    """Kannala–Brandt: θ = atan(r), θd = θ (1 + k1 θ² + k2 θ⁴ + k3 θ⁶ + k4 θ⁸),
-    (xd, yd) = (x, y) θd / r; the same outputs as :func:`_pinhole_distortion`."""
-    k1, k2, k3, k4 = k[4:8]
-    r2 = x * x + y * y
-    r = np.sqrt(r2 + 1e-24)
-    t = np.arctan(r)
-    t2 = t * t
-    poly = 1 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))
-    s = t * poly / r  # θd / r
-    xd, yd = x * s, y * s
-    if not jacobians:
-        return xd, yd
-    dtd = 1 + t2 * (3 * k1 + t2 * (5 * k2 + t2 * (7 * k3 + t2 * 9 * k4)))  # d θd / d θ
-    # (ds/dr) / r, with its limit 2 (k1 - 1/3) at the optical axis (cancellation there)
-    near = r < 1e-4
-    rs = np.where(near, 1.0, r)
-    q = np.where(near, 2 * (k1 - 1.0 / 3.0), (dtd / (1 + rs * rs) * rs - t * poly) / rs**3)
-    Jd = np.empty((len(x), 2, 2))
-    Jd[:, 0, 0] = s + x * x * q
-    Jd[:, 0, 1] = x * y * q
-    Jd[:, 1, 0] = x * y * q
-    Jd[:, 1, 1] = s + y * y * q
-    Jc = np.empty((len(x), 2, 4))
-    tr = t / r
-    for col in range(4):
-        tr = tr * t2  # θ^(2i+1) / r
-        Jc[:, 0, col] = x * tr
-        Jc[:, 1, col] = y * tr
-    return xd, yd, Jd, Jc
 
 
 def project(
@@ -138,10 +62,16 @@ def project(
     with np.errstate(divide="ignore", invalid="ignore"):
         iz = 1.0 / Xc[:, 2]
         x, y = Xc[:, 0] * iz, Xc[:, 1] * iz
+        out: tuple[Any, ...]
         if model == "fisheye":
-            out = _fisheye_distortion(k, x, y, jacobians)
+            out = kannala_brandt_distortion(k[4:8], x, y, jacobians=jacobians)
         else:
-            out = _pinhole_distortion(model, k, x, y, jacobians)
+            d = np.zeros(8)
+            d[: len(k) - 4] = k[4:]
+            out = brown_distortion(d, x, y, jacobian=jacobians, coefficients=jacobians)
+            if jacobians:  # the 2x2 packed; plumb_bob: only 5 coefficients are parameters
+                J = np.stack(out[2], axis=-1).reshape(-1, 2, 2)
+                out = (out[0], out[1], J, out[3][..., : len(k) - 4])
     fx, fy, cx, cy = k[:4]
     uv = np.stack([fx * out[0] + cx, fy * out[1] + cy], axis=1)
     if not jacobians:

@@ -217,14 +217,13 @@ def edge_width_px(gray: np.ndarray, points: np.ndarray) -> float:
             return float("nan")
         g = np.concatenate([_gradient_magnitude(p8)[1:-1, 1:-1].ravel() for p8 in patches])
         roi8 = np.concatenate([p8.ravel() for p8 in patches])
-        roi = roi8.astype(np.float32)
     else:
-        roi = roi8.astype(np.float32)
         g = _gradient_magnitude(roi8)
     if roi8.dtype == np.uint8:  # exact percentiles from the histogram (4x faster)
         lo, hi = _percentiles_u8(roi8.reshape(1, -1), (5.0, 95.0))
         contrast = hi - lo
     else:
+        roi = roi8.astype(np.float32)
         contrast = percentile(roi, 95) - percentile(roi, 5)
     # 99.5th percentile of the gradient from a 4096-bin histogram (error < max/4096,
     # ~0.02 % of the figure; np.percentile took 1 ms per image).

@@ -514,11 +514,15 @@ def _chi2_6_quantile(p: float) -> float:
 MIN_HYPOTHESES = 8
 
 
+def _median_sigma(t: np.ndarray, r: np.ndarray) -> tuple[float, float]:
+    """Noise σ per axis (mm, deg) from the median residual norms (χ with 3 dof: 1.538 σ)."""
+    return max(float(np.median(t)) / 1.5382, 1e-6), max(float(np.median(r)) / 1.5382, 1e-9)
+
+
 def _inlier_share(t: np.ndarray, r: np.ndarray, limit: float) -> float:
     """Share of stations a solution's residuals (mm, deg) agree with: χ²₆ score within
-    ``limit``, σ per axis from the median residual norm (χ with 3 dof: 1.538 σ)."""
-    sig_t = max(float(np.median(t)) / 1.5382, 1e-6)
-    sig_r = max(float(np.median(r)) / 1.5382, 1e-9)
+    ``limit``, σ per axis from :func:`_median_sigma`."""
+    sig_t, sig_r = _median_sigma(t, r)
     return float(np.mean((t / sig_t) ** 2 + (r / sig_r) ** 2 <= limit))
 
 
@@ -593,9 +597,8 @@ def residual_outliers(
         if cost < best_cost:
             best, best_cost = sol, cost
             needed = _subsets_needed(_inlier_share(t, r, limit), m, p_false)
-    # Noise per axis from the median residual norm of the consensus (χ with 3 dof: 1.538 σ).
     t, r = resid(best)
-    sig_t, sig_r = max(float(np.median(t)) / 1.5382, 1e-6), max(float(np.median(r)) / 1.5382, 1e-9)
+    sig_t, sig_r = _median_sigma(t, r)  # the consensus's noise per axis
     cap = (n - 1) // 2
     removed: list[int] = []
     for _ in range(6):

@@ -40,7 +40,7 @@ import numpy as np
 
 from calibkit._blas import single_threaded_blas
 from calibkit._projection import project
-from calibkit._stats import median
+from calibkit._stats import median, median_axis1
 from calibkit.camera import CameraModel
 from calibkit.detect import ViewObservation
 from calibkit.errors import ConvergenceError, DegenerateError, InputError
@@ -791,8 +791,8 @@ def _detrended(
         nb_all.append(rows[_board_neighbours(pts.X[rows, :2].tobytes(), k)])
     if rows_all:
         rows, nb = np.concatenate(rows_all), np.concatenate(nb_all)
-        out[rows] = r[rows] - _median_axis1(r[nb])
-        scale[rows] = _median_axis1(e[nb]) / float(np.sqrt(2 * np.log(2)))
+        out[rows] = r[rows] - median_axis1(r[nb])
+        scale[rows] = median_axis1(e[nb]) / float(np.sqrt(2 * np.log(2)))
     return (out, scale) if with_scale else out
 
 
@@ -807,13 +807,6 @@ def _board_neighbours(board_xy: bytes, k: int) -> np.ndarray:
     nb = np.argpartition(d2, k - 1, axis=1)[:, :k]
     nb.setflags(write=False)
     return nb
-
-
-def _median_axis1(a: np.ndarray) -> np.ndarray:
-    """``np.median(a, axis=1)`` for a small axis 1 (sorting it directly is 3x faster)."""
-    s = np.sort(a, axis=1)
-    m = s.shape[1]
-    return s[:, m // 2] if m % 2 else 0.5 * (s[:, m // 2 - 1] + s[:, m // 2])
 
 
 def _drop_views(

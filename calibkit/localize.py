@@ -944,25 +944,6 @@ def _prefetched(
             futs[i] = None  # type: ignore[call-overload]  # release the image
 
 
-def _locate_one(
-    camera: CameraModel,
-    depth: np.ndarray,
-    path: Path,
-    frame: str,
-    boxes: Sequence[Any],
-    method: str,
-    T: np.ndarray | None,
-    T_tool: np.ndarray | None,
-    params: Mapping[str, Any],
-) -> list[Located]:
-    if depth.shape != (camera.height, camera.width):
-        raise InputError(
-            f"{path}: depth image is {depth.shape[1]}x{depth.shape[0]}, the camera is {camera.width}x{camera.height}"
-        )
-    return locate_boxes(camera, depth, boxes, method, T_base_cam=T, frame=frame,
-                        T_tool_base=T_tool, **params)  # fmt: skip
-
-
 def locate_frames(
     camera: CameraModel,
     depths: Mapping[str, Path],
@@ -986,14 +967,17 @@ def locate_frames(
     fc.check_frames(frames)
     rows: list[Located] = []
     poses = {}
-    for frame in frames:
-        T = fc.T_base_cam(frame)
-        if T is not None:
-            poses[frame] = T
     for frame, depth in zip(
         frames, _prefetched(frames, depths, depth_scale_m_per_unit), strict=True
     ):
-        rows += _locate_one(camera, depth, depths[frame], frame, boxes[frame], method,
-                            fc.T_base_cam(frame), fc.T_tool_base(frame), params)  # fmt: skip
+        if depth.shape != (camera.height, camera.width):
+            raise InputError(
+                f"{depths[frame]}: depth image is {depth.shape[1]}x{depth.shape[0]}, the camera is {camera.width}x{camera.height}"
+            )
+        T = fc.T_base_cam(frame)
+        if T is not None:
+            poses[frame] = T
+        rows += locate_boxes(camera, depth, boxes[frame], method, T_base_cam=T, frame=frame,
+                             T_tool_base=fc.T_tool_base(frame), **params)  # fmt: skip
     return LocalizationResult(method, fc.frame_name, tuple(rows), tuple(frames),
                               fc.T_ee_tool is not None, poses)  # fmt: skip

@@ -79,6 +79,92 @@ def _model_name(name: str, source: str | None = None) -> str:
     return _MODEL_ALIASES[key]
 
 
+def brown_distortion(
+    d: npt.ArrayLike,
+    x: np.ndarray,
+    y: np.ndarray,
+    *,
+    jacobian: bool = False,
+    coefficients: bool = False,
+) -> tuple[Any, ...]:
+    """Brown–Conrady / rational distortion of normalised ``(x, y)`` (any shape) with
+    ``d`` = k1 k2 p1 p2 k3 k4 k5 k6 (k4..k6 zero for plumb_bob): ``(xd, yd)``; with
+    ``jacobian`` also the entries (j11, j12, j21, j22) of d(xd, yd)/d(x, y) (separate
+    arrays: the inverse's Newton iterations use them so, without packing); with
+    ``coefficients`` also d(xd, yd)/d(d) (..., 2, 8). The one implementation of the
+    model, for the camera's projection and its inverse and for the calibration's
+    Jacobians."""
+    k1, k2, p1, p2, k3, k4, k5, k6 = np.asarray(d, dtype=float)
+    r2 = x * x + y * y
+    num = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    den = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
+    rad = num / den
+    xy = x * y
+    xd = x * rad + 2 * p1 * xy + p2 * (r2 + 2 * x * x)
+    yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * xy
+    if not (jacobian or coefficients):
+        return xd, yd
+    dnum = k1 + r2 * (2 * k2 + 3 * k3 * r2)  # d num / d r²
+    dden = k4 + r2 * (2 * k5 + 3 * k6 * r2)
+    drad = (dnum * den - num * dden) / (den * den)  # d rad / d r²
+    j12 = 2 * xy * drad + 2 * p1 * x + 2 * p2 * y
+    J = (
+        rad + 2 * x * x * drad + 2 * p1 * y + 6 * p2 * x,
+        j12,
+        j12,
+        rad + 2 * y * y * drad + 6 * p1 * y + 2 * p2 * x,
+    )
+    if not coefficients:
+        return xd, yd, J
+    Jc = np.empty((*np.shape(x), 2, 8))
+    r4 = r2 * r2
+    powers = (r2, r4, r4 * r2)
+    for col, pw in zip((0, 1, 4), powers, strict=True):  # k1, k2, k3: d rad = r^2i / den
+        Jc[..., 0, col] = x * pw / den
+        Jc[..., 1, col] = y * pw / den
+    Jc[..., 0, 2], Jc[..., 1, 2] = 2 * xy, r2 + 2 * y * y  # p1
+    Jc[..., 0, 3], Jc[..., 1, 3] = r2 + 2 * x * x, 2 * xy  # p2
+    for col, pw in zip((5, 6, 7), powers, strict=True):  # k4..k6: d rad = -rad r^2i / den
+        Jc[..., 0, col] = -x * rad * pw / den
+        Jc[..., 1, col] = -y * rad * pw / den
+    return xd, yd, J, Jc
+
+
+def kannala_brandt_distortion(
+    d: npt.ArrayLike, x: np.ndarray, y: np.ndarray, *, jacobians: bool = False
+) -> tuple[np.ndarray, ...]:
+    """Kannala–Brandt (OpenCV fisheye) distortion of normalised ``(x, y)``: θ = atan(r),
+    θd = θ (1 + k1 θ² + k2 θ⁴ + k3 θ⁶ + k4 θ⁸), (xd, yd) = (x, y) θd / r; with
+    ``jacobians`` also d(xd, yd)/d(x, y) (..., 2, 2) and d(xd, yd)/d(k1..k4) (..., 2, 4)."""
+    k1, k2, k3, k4 = np.asarray(d, dtype=float)
+    r2 = x * x + y * y
+    r = np.sqrt(r2 + 1e-24)  # finite at the optical axis (θd / r -> 1 there)
+    t = np.arctan(r)
+    t2 = t * t
+    poly = 1 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))
+    s = t * poly / r  # θd / r
+    xd, yd = x * s, y * s
+    if not jacobians:
+        return xd, yd
+    dtd = 1 + t2 * (3 * k1 + t2 * (5 * k2 + t2 * (7 * k3 + t2 * 9 * k4)))  # d θd / d θ
+    # (ds/dr) / r, with its limit 2 (k1 - 1/3) at the optical axis (cancellation there)
+    near = r < 1e-4
+    rs = np.where(near, 1.0, r)
+    q = np.where(near, 2 * (k1 - 1.0 / 3.0), (dtd / (1 + rs * rs) * rs - t * poly) / rs**3)
+    J = np.empty((*np.shape(x), 2, 2))
+    J[..., 0, 0] = s + x * x * q
+    J[..., 0, 1] = x * y * q
+    J[..., 1, 0] = J[..., 0, 1]
+    J[..., 1, 1] = s + y * y * q
+    Jc = np.empty((*np.shape(x), 2, 4))
+    tr = t / r
+    for col in range(4):
+        tr = tr * t2  # θ^(2i+1) / r
+        Jc[..., 0, col] = x * tr
+        Jc[..., 1, col] = y * tr
+    return xd, yd, J, Jc
+
+
 @dataclass(frozen=True, eq=False)
 class CameraModel:
     """A calibrated camera.
@@ -212,40 +298,22 @@ class CameraModel:
             return xy.copy()
         x, y = xy[..., 0], xy[..., 1]
         if self.model == "fisheye":
-            k1, k2, k3, k4 = self.dist
-            r = np.hypot(x, y)
-            th = np.arctan(r)
-            th2 = th * th
-            thd = th * (1 + th2 * (k1 + th2 * (k2 + th2 * (k3 + th2 * k4))))
-            small = r < 1e-12
-            scale = np.where(small, 1.0, thd / np.where(small, 1.0, r))
-            return xy * scale[..., None]
-        k1, k2, p1, p2, k3 = self.dist[:5]
-        k4, k5, k6 = self.dist[5:8] if self.model == "rational" else (0.0, 0.0, 0.0)
-        r2 = x * x + y * y
-        radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
-        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+            xd, yd = kannala_brandt_distortion(self.dist, x, y)
+        else:
+            xd, yd = brown_distortion(self._brown8, x, y)
         return np.stack([xd, yd], axis=-1)
+
+    @functools.cached_property
+    def _brown8(self) -> np.ndarray:
+        """k1 k2 p1 p2 k3 k4 k5 k6 of a plumb_bob / rational camera (zeros padded)."""
+        d = np.zeros(8)
+        d[: len(self.dist)] = self.dist[:8]
+        return d
 
     def _distort_with_jacobian(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
         """Distorted ``(xd, yd)`` and the 2x2 Jacobian entries, for the brown/rational models."""
-        k1, k2, p1, p2, k3 = self.dist[:5]
-        k4, k5, k6 = self.dist[5:8] if self.model == "rational" else (0.0, 0.0, 0.0)
-        r2 = x * x + y * y
-        num = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        den = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
-        dnum = k1 + r2 * (2 * k2 + 3 * k3 * r2)
-        dden = k4 + r2 * (2 * k5 + 3 * k6 * r2)
-        rad = num / den
-        drad = (dnum * den - num * dden) / (den * den)  # d rad / d r2
-        xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-        j11 = rad + 2 * x * x * drad + 2 * p1 * y + 6 * p2 * x
-        j12 = 2 * x * y * drad + 2 * p1 * x + 2 * p2 * y
-        j21 = j12
-        j22 = rad + 2 * y * y * drad + 6 * p1 * y + 2 * p2 * x
-        return xd, yd, j11, j12, j21, j22
+        xd, yd, J = brown_distortion(self._brown8, x, y, jacobian=True)
+        return (xd, yd, *J)
 
     @functools.cached_property
     def valid_radius_normalized(self) -> float:
