@@ -11,6 +11,11 @@ reader) of bounded size: :func:`input_file`, :func:`read_text`.
 * Files are written to a temporary beside the target and renamed onto it
   (:func:`atomic_path`, :func:`atomic_write`); several outputs of one command are
   committed together at the end (:func:`atomic_outputs`).
+* An output that is a *stream* — ``-`` (standard output), a character device such as
+  ``/dev/null`` or a terminal, a named pipe, or a link to one (``/dev/stdout``) — is never
+  renamed over: it is written through (the finished temporary, made in the system's
+  temporary folder, is copied into it at commit). A link to a regular file is followed
+  (the file it names is replaced, the link stays). Block devices and sockets are refused.
 * An output *folder* (:func:`atomic_dir`) is built in a temporary folder. If the target
   does not exist, or is empty, the temporary folder becomes it. If it exists and holds
   files, those must all be calibkit's own — listed in the folder's manifest
@@ -38,6 +43,7 @@ from calibkit.errors import InputError
 __all__ = [
     "MANIFEST",
     "MAX_TEXT_BYTES",
+    "STDOUT",
     "OutputPlan",
     "OutputSet",
     "atomic_dir",
@@ -48,7 +54,10 @@ __all__ = [
     "check_output_file",
     "input_file",
     "native_stderr_captured",
+    "output_kind",
     "read_text",
+    "reset_stdout_flag",
+    "writes_stdout",
 ]
 
 #: The file an output folder's manifest lives in: the relative paths calibkit wrote there.
@@ -142,6 +151,63 @@ def _resolved(p: Path) -> Path:
         return p.absolute()
 
 
+#: The output name that means standard output.
+STDOUT = "-"
+
+
+def output_kind(p: PathLike) -> str:
+    """What writing ``p`` means: ``"stdout"`` (``-``), ``"stream"`` (an existing character
+    device or named pipe, also through links: written through, never renamed over) or
+    ``"file"`` (a regular file, new or replaced atomically); an :class:`InputError` for a
+    block device, socket or other special file."""
+    if str(p) == STDOUT:
+        return "stdout"
+    try:
+        st = os.stat(p)  # follows links: /dev/stdout -> /proc/self/fd/1 -> the pipe
+    except OSError:
+        return "file"
+    if stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode):
+        return "file"
+    if stat.S_ISCHR(st.st_mode) or stat.S_ISFIFO(st.st_mode):
+        return "stream"
+    what = "a block device" if stat.S_ISBLK(st.st_mode) else "a socket or special file"
+    raise InputError(
+        f"{p}: is {what}; calibkit writes regular files, character devices (/dev/null), "
+        "pipes and standard output (-)"
+    )
+
+
+def _final(p: Path) -> Path:
+    """The path a regular-file output is renamed onto: a link's target (the link stays a
+    link), else ``p`` itself."""
+    return _resolved(p) if p.is_symlink() else p
+
+
+_stdout_planned = False
+
+
+def writes_stdout() -> bool:
+    """Whether an output planned in this process goes to standard output (``-`` or a link
+    to it): a command then prints its summary on stderr, not into the data."""
+    return _stdout_planned
+
+
+def reset_stdout_flag() -> None:
+    """Forget the outputs planned so far (called at the start of each command)."""
+    global _stdout_planned
+    _stdout_planned = False
+
+
+def _note_stdout(p: Path, kind: str) -> None:
+    global _stdout_planned
+    if kind == "stdout":
+        _stdout_planned = True
+        return
+    with contextlib.suppress(OSError):
+        if os.path.samefile(p, "/dev/stdout"):
+            _stdout_planned = True
+
+
 def _same_file(a: Path, b: Path) -> bool:
     """Whether two existing paths are one file (hard links, bind mounts)."""
     try:
@@ -192,6 +258,18 @@ def check_output_file(path: PathLike, *, inputs: Sequence[PathLike | None] = ())
     p = Path(path)
     if p.is_dir():
         raise InputError(f"{p}: is a folder; give the output a file name")
+    kind = output_kind(p)
+    if kind != "file":
+        if kind == "stream" and not os.access(p, os.W_OK):
+            raise InputError(f"{p}: no permission to write to it")
+        _check_distinct(p, inputs, folder=False)
+        _note_stdout(p, kind)
+        return p
+    p_final = _final(p)
+    if p_final != p:  # a link: the file it names is the one written
+        check_output_file(p_final, inputs=inputs)
+        _check_distinct(p, inputs, folder=False)
+        return p
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.exists():
         raise InputError(f"{p}: output folder {parent} does not exist")
@@ -301,6 +379,11 @@ def _umask() -> int:
 def _temp_beside(target: Path) -> Path:
     """A new empty temporary file beside ``target``, keeping its suffix (writers such as
     ``cv2.FileStorage`` or matplotlib choose the format from it)."""
+    if output_kind(target) != "file":  # never a temporary in /dev or /proc/self/fd
+        fd, tmp = tempfile.mkstemp(prefix=".calibkit-out.", suffix=f".tmp{target.suffix}")
+        os.close(fd)
+        return Path(tmp)
+    target = _final(target)
     if target.parent and not target.parent.exists():
         raise InputError(f"{target}: output folder {target.parent} does not exist")
     fd, tmp = tempfile.mkstemp(
@@ -312,9 +395,31 @@ def _temp_beside(target: Path) -> Path:
 
 def _rename_onto(tmp: Path, target: Path) -> None:
     """Move a written temporary onto its target (mkstemp made it 0600: give it the
-    permissions a plain ``open()`` would)."""
-    os.chmod(tmp, 0o666 & ~_umask())
-    os.replace(tmp, target)
+    permissions a plain ``open()`` would); a stream target (standard output, a device, a
+    pipe) gets the temporary's bytes written into it instead, and is never replaced."""
+    kind = output_kind(target)
+    if kind == "file":
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, _final(target))
+        return
+    try:
+        data = tmp.read_bytes()
+        if kind == "stdout":
+            import sys
+
+            sys.stdout.flush()
+            buf = getattr(sys.stdout, "buffer", None)
+            if buf is not None:
+                buf.write(data)
+                buf.flush()
+            else:  # a text stream without bytes (a test's StringIO)
+                sys.stdout.write(data.decode("utf-8", "replace"))
+        else:
+            with open(target, "wb") as fh:  # a device or pipe: no truncation, no rename
+                fh.write(data)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
 
 
 @contextlib.contextmanager

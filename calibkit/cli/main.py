@@ -163,11 +163,15 @@ class State:
         click.echo(text)
 
     def summary(self, lines: Sequence[str]) -> None:
-        """The summary of a command that writes files: on stdout; with ``--quiet`` only its
-        warnings, on stderr (the files are the result, the summary is chatter)."""
+        """The summary of a command that writes files: on stdout (on stderr when an output
+        goes to standard output, ``-o -``); with ``--quiet`` only its warnings, on stderr
+        (the files are the result, the summary is chatter)."""
+        from calibkit.paths import writes_stdout
+
+        to_err = writes_stdout()
         for line in lines:
             if not self.quiet:
-                click.echo(line)
+                click.echo(line, err=to_err)
             elif "WARNING" in line:
                 click.echo(line.strip(), err=True)
 
@@ -295,6 +299,9 @@ def main(argv: list[str] | None = None) -> int:
     import signal
     import threading
 
+    from calibkit.paths import reset_stdout_flag
+
+    reset_stdout_flag()
     args = list(sys.argv[1:] if argv is None else argv)
     args = _hoist_global_flags(args)
     main_thread = threading.current_thread() is threading.main_thread()
