@@ -19,10 +19,7 @@ points-only streams, ``points.csv`` (the localisation output) instead of the ima
 
 from __future__ import annotations
 
-import csv
-import io
 import os
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -307,12 +304,3 @@ def _check_point_range(p_cam: np.ndarray, source: str) -> None:
             f"any RGB-D sensor ({MAX_POINT_RANGE_M:g} m): x_cam_m, y_cam_m, z_cam_m must be metres "
             "(these look like millimetres)"
         )
-
-
-def csv_text(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    """CSV text (``\\r\\n`` line ends, as the csv module writes them by default)."""
-    buf = io.StringIO(newline="")
-    w = csv.writer(buf)
-    w.writerow(header)
-    w.writerows(rows)
-    return buf.getvalue()

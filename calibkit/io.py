@@ -42,13 +42,18 @@ from calibkit.paths import (  # safe reading and atomic writing live in paths
 )
 
 __all__ = [
+    "FORMULA_START",
     "OutputSet",
     "PoseTable",
     "atomic_dir",
     "atomic_outputs",
     "atomic_path",
     "atomic_write",
+    "csv_cell",
+    "csv_text",
+    "csv_uncell",
     "file_sha256",
+    "frame_csv",
     "provenance",
     "provenance_line",
     "read_csv_table",
@@ -296,6 +301,84 @@ def dump_yaml(data: Mapping[str, Any]) -> str:
 
 # --------------------------------------------------------------------------- CSV
 
+#: What a spreadsheet takes for the start of a formula (OWASP, "CSV injection").
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+#: What makes a cell's text plain again in a spreadsheet: a leading apostrophe.
+_SHIELD = "'"
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def csv_cell(value: Any) -> Any:
+    """``value`` as it may stand in a CSV cell calibkit writes: a text that a spreadsheet
+    would run as a formula (it begins with ``= + - @``, a tab or a carriage return and is
+    not a number) gets a leading ``'``; so does a text that already begins with ``'`` and
+    a formula character, so that :func:`read_csv_table` restores every text exactly.
+    Numbers, negative ones too, are never altered."""
+    if not isinstance(value, str) or not value:
+        return value
+    if value[0] in FORMULA_START and not _is_number(value):
+        return _SHIELD + value
+    if value[0] == _SHIELD and value[1:2] and value[1] in (*FORMULA_START, _SHIELD):
+        return _SHIELD + value
+    return value
+
+
+def csv_uncell(text: str) -> str:
+    """The text :func:`csv_cell` shielded, as it was."""
+    if text[:1] == _SHIELD and text[1:2] and text[1] in (*FORMULA_START, _SHIELD):
+        return text[1:]
+    return text
+
+
+def csv_text(
+    header: Sequence[str], rows: Sequence[Sequence[Any]], *, lineterminator: str = "\r\n"
+) -> str:
+    """CSV text of a header and rows, every cell through :func:`csv_cell` (``\r\n`` line
+    ends by default, as the csv module writes them; ``\n`` is kept only when no cell holds
+    a line break, since the csv module quotes a cell with a lone ``\r`` only under
+    ``\r\n``). Every CSV calibkit writes is made by this function or :func:`frame_csv`."""
+    buf = _io.StringIO(newline="")
+    w = csv.writer(buf, lineterminator="\r\n")
+    head = [csv_cell(h) for h in header]
+    body = [[csv_cell(c) for c in row] for row in rows]
+    w.writerow(head)
+    w.writerows(body)
+    text = buf.getvalue()
+    if lineterminator == "\r\n":
+        return text
+    breaks = any(
+        isinstance(c, str) and ("\r" in c or "\n" in c) for row in [head, *body] for c in row
+    )
+    return text if breaks else text.replace("\r\n", lineterminator)
+
+
+def frame_csv(df: Any, path: Any = None, **kwargs: Any) -> str | None:
+    """``df.to_csv(path, **kwargs)`` (a pandas DataFrame) with every text cell and column
+    name through :func:`csv_cell`; returns the text when ``path`` is None."""
+    from pandas.api.types import is_bool_dtype, is_numeric_dtype
+
+    safe = df.rename(columns=lambda c: csv_cell(str(c)))
+    text_cols = [
+        c for c in safe.columns if not (is_numeric_dtype(safe[c]) or is_bool_dtype(safe[c]))
+    ]
+    if text_cols:
+        safe = safe.copy()
+        for c in text_cols:
+            safe[c] = safe[c].map(csv_cell)
+    texts = [*map(str, safe.columns)] + [
+        v for c in text_cols for v in safe[c] if isinstance(v, str) and ("\r" in v or "\n" in v)
+    ]
+    if any("\r" in v or "\n" in v for v in texts):  # quoted only under \r\n (see csv_text)
+        kwargs.setdefault("lineterminator", "\r\n")
+    return safe.to_csv(path, **kwargs)  # type: ignore[no-any-return]
+
 
 @dataclass(frozen=True)
 class CsvTable:
@@ -361,7 +444,7 @@ def read_csv_table(path: str | os.PathLike[str], *, keep_empty_rows: bool = Fals
         Missing file, empty file, a row with the wrong number of cells.
     """
     p = Path(path)
-    text = read_text(p, what="CSV file", encoding="utf-8-sig")
+    text = read_text(p, what="CSV file", encoding="utf-8-sig", newline="")
     if "\x00" in text:
         raise InputError(f"{p}: not a text CSV file (it holds NUL bytes)")
     header: tuple[str, ...] | None = None
@@ -375,7 +458,7 @@ def read_csv_table(path: str | os.PathLike[str], *, keep_empty_rows: bool = Fals
             or row[0].lstrip().startswith("#")
         ):
             continue
-        cells = tuple(c.strip() for c in row)
+        cells = tuple(csv_uncell(c.strip()) for c in row)
         if header is None:
             header = cells
             dup = sorted({h for h in header if header.count(h) > 1})
@@ -584,9 +667,9 @@ def write_poses_csv(
         vals = np.hstack([T[:, :3, 3], euler_from_matrix(T[:, :3, :3], euler_seq, degrees=degrees)])
     if table.ids is not None:
         header = ["id", *header]
+    rows = []
+    for k, row in enumerate(vals):
+        cells = [fmt.format(float(v)) for v in row]
+        rows.append([table.ids[k], *cells] if table.ids is not None else cells)
     with atomic_write(path, newline="") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(header)
-        for k, row in enumerate(vals):
-            cells = [fmt.format(float(v)) for v in row]
-            w.writerow([table.ids[k], *cells] if table.ids is not None else cells)
+        fh.write(csv_text(header, rows, lineterminator="\n"))

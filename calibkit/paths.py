@@ -100,9 +100,15 @@ def input_file(path: PathLike, what: str = "file") -> Path:
 
 
 def read_text(
-    path: PathLike, *, what: str = "file", max_bytes: int = MAX_TEXT_BYTES, encoding: str = "utf-8"
+    path: PathLike,
+    *,
+    what: str = "file",
+    max_bytes: int = MAX_TEXT_BYTES,
+    encoding: str = "utf-8",
+    newline: str | None = None,
 ) -> str:
-    """The text of a regular file of at most ``max_bytes`` (an error names the limit)."""
+    """The text of a regular file of at most ``max_bytes`` (an error names the limit);
+    ``newline`` as for :func:`open` (``""`` keeps line ends as they are, for CSV)."""
     p = input_file(path, what)
     size = p.stat().st_size
     if size > max_bytes:
@@ -110,7 +116,8 @@ def read_text(
             f"{p}: {size / 2**20:.0f} MiB is larger than {_a(what)} can be here ({max_bytes / 2**20:.0f} MiB)"
         )
     try:
-        return p.read_text(encoding=encoding)
+        with open(p, encoding=encoding, newline=newline) as fh:
+            return fh.read()
     except UnicodeDecodeError as exc:
         raise InputError(
             f"{p}: not UTF-8 text (byte {exc.start}: {exc.reason}); save it as UTF-8"

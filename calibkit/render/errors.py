@@ -44,17 +44,21 @@ def write_error_report(
     provenance: Provenance | None = None,
 ) -> None:
     """Write every file of the report into ``folder`` (see the module docstring)."""
+    from calibkit.io import frame_csv
+
     files = {
         # errors to 0.1 µm; round() is 8x faster than float_format
-        "errors.csv": report.samples.round(4).to_csv(index=False),
-        "metrics.csv": report.metrics.to_csv(index=False, float_format="%.6g"),
+        "errors.csv": frame_csv(report.samples.round(4), index=False),
+        "metrics.csv": frame_csv(report.metrics, index=False, float_format="%.6g"),
         "metrics.json": json.dumps(
             metrics_json(report, provenance=provenance), indent=1, allow_nan=False
         ),
     }
     if report.per_target is not None:
-        files["per_target.csv"] = report.per_target.to_csv(index=False, float_format="%.4f")
-        files["repeatability.csv"] = report.repeatability.to_csv(index=False, float_format="%.6g")
+        files["per_target.csv"] = frame_csv(report.per_target, index=False, float_format="%.4f")
+        files["repeatability.csv"] = frame_csv(
+            report.repeatability, index=False, float_format="%.6g"
+        )
     if rerun_path is not None:
         from calibkit.render.rerun import record_errors
 

@@ -107,7 +107,7 @@ def points_csv(result: LocalizationResult) -> str:
     box's size and centre (px; the pixel of the chain pixel → camera → base), the point in the camera frame (and the base / tool frame, m; empty
     where rejected), ``valid_ratio``, the truth the estimator targets (``estimates``),
     ``status``, ``reason``."""
-    from calibkit.datasets import csv_text
+    from calibkit.io import csv_text
 
     def cells(p: np.ndarray) -> list[str]:
         return [f"{v:.6f}" if np.isfinite(v) else "" for v in p]
@@ -155,8 +155,7 @@ def points_csv(result: LocalizationResult) -> str:
 def write_check_csv(path: str | os.PathLike[str], check: HandEyeCheck) -> None:
     """Per-station errors of a hand-eye check: id, dx/dy/dz and |d| (mm) along the fixed
     frame's axes at the board point, rotation (deg)."""
-    from calibkit.datasets import csv_text
-    from calibkit.io import atomic_write
+    from calibkit.io import atomic_write, csv_text
 
     rows = [
         [
@@ -181,10 +180,12 @@ def write_points_csv(path: str | os.PathLike[str], result: LocalizationResult) -
 
 def write_fused_csv(path: str | os.PathLike[str], result: FusionResult) -> None:
     """The fused stream, one row per input row (to 0.1 µm), written atomically."""
-    from calibkit.io import atomic_path
+    from calibkit.io import atomic_path, frame_csv
 
     with atomic_path(path) as tmp:
-        result.rows.round(7).to_csv(tmp, index=False)  # round() is much faster than float_format
+        frame_csv(
+            result.rows.round(7), tmp, index=False
+        )  # round() is much faster than float_format
 
 
 def kinematic_file_document(

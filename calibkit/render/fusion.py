@@ -38,12 +38,14 @@ def write_fusion_report(
 ) -> None:
     """Write ``report.md``, ``report.html``, ``positions.png``, ``weights.png`` and, with
     the truth, ``stages.csv`` and ``stages_by_motion.csv`` into ``folder``."""
+    from calibkit.io import frame_csv
+
     files = {}
     if result.stages is not None:
-        files["stages.csv"] = result.stages.to_csv(index=False, float_format="%.4f")
+        files["stages.csv"] = frame_csv(result.stages, index=False, float_format="%.4f")
     if result.stages_by_motion is not None and len(result.stages_by_motion):
-        files["stages_by_motion.csv"] = result.stages_by_motion.to_csv(
-            index=False, float_format="%.4f"
+        files["stages_by_motion.csv"] = frame_csv(
+            result.stages_by_motion, index=False, float_format="%.4f"
         )
     fusion_document(result, command=command).write(folder, provenance=provenance, files=files)
 

@@ -3,8 +3,6 @@ excluded stations and the leave-one-out verification."""
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 from calibkit.render.document import Document
@@ -29,12 +27,10 @@ def write_handeye_report(
 
 def stations_csv(result: HandEyeResult) -> str:
     """``station, residual_translation_mm, residual_rotation_deg`` per station used."""
-    buf = io.StringIO(newline="")
-    wr = csv.writer(buf)
-    wr.writerow(["station", "residual_translation_mm", "residual_rotation_deg"])
-    for r in result.residuals:
-        wr.writerow([r.id, f"{r.translation_mm:.6f}", f"{r.rotation_deg:.6f}"])
-    return buf.getvalue()
+    from calibkit.io import csv_text
+
+    rows = [[r.id, f"{r.translation_mm:.6f}", f"{r.rotation_deg:.6f}"] for r in result.residuals]
+    return csv_text(["station", "residual_translation_mm", "residual_rotation_deg"], rows)
 
 
 def handeye_document(result: HandEyeResult, *, command: str = "") -> Document:

@@ -3,8 +3,6 @@ projection uncertainty, an undistorted sample image, rejections and warnings."""
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
@@ -36,15 +34,15 @@ def write_intrinsics_report(
 
 def per_view_csv(result: IntrinsicsResult) -> str:
     """``view, rms_px, sigma_px, n_points, method, tilt_deg`` per view used."""
-    buf = io.StringIO(newline="")
-    wr = csv.writer(buf)
-    wr.writerow(["view", "rms_px", "sigma_px", "n_points", "method", "tilt_deg"])
+    from calibkit.io import csv_text
+
+    rows = []
     for v in result.per_view:
         sigma = float("nan") if v.sigma_px is None else v.sigma_px
-        wr.writerow(
+        rows.append(
             [v.name, f"{v.rms_px:.6f}", f"{sigma:.6f}", v.n_points, v.method, f"{v.tilt_deg:.3f}"]
         )
-    return buf.getvalue()
+    return csv_text(["view", "rms_px", "sigma_px", "n_points", "method", "tilt_deg"], rows)
 
 
 def intrinsics_document(

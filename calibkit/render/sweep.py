@@ -85,11 +85,11 @@ def sweep_document(sweep: ParameterSweep) -> Document:
 
 def write_sweep(folder: Path, sweep: ParameterSweep) -> None:
     """``sweep.csv`` (the grid), ``sweep.png``, ``sweep.md`` / ``sweep.html`` into ``folder``."""
-    from calibkit.io import atomic_write
+    from calibkit.io import atomic_write, frame_csv
 
     doc = sweep_document(sweep)
     with atomic_write(folder / "sweep.csv", newline="") as fh:
-        fh.write(sweep.table.to_csv(index=False, float_format="%.6g"))
+        fh.write(frame_csv(sweep.table, index=False, float_format="%.6g"))
     for f in doc.figures:
         with atomic_write(folder / f.file, "wb") as fh:
             fh.write(f.png)

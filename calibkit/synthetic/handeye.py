@@ -231,8 +231,7 @@ DEFAULT_HANDEYE_TARGET = TargetSpec(
 def _write_joints(path: Path, ids: Sequence[str], q: np.ndarray, types: Sequence[str]) -> None:
     """A joint log ``id, q1_deg…`` (radians / metres in; degrees, and mm for prismatic
     joints, written)."""
-    from calibkit.datasets import csv_text
-    from calibkit.io import atomic_path
+    from calibkit.io import atomic_path, csv_text
 
     prismatic = np.array([t == "prismatic" for t in types])
     cols = [f"q{i + 1}_{'mm' if p else 'deg'}" for i, p in enumerate(prismatic)]

@@ -96,7 +96,7 @@ def make_kinematic_dataset(
     into the folder ``out``; returns the truth."""
     from pathlib import Path
 
-    from calibkit.io import PoseTable, write_poses_csv, write_yaml
+    from calibkit.io import PoseTable, csv_text, write_poses_csv, write_yaml
 
     d = Path(out)
     s = synth_kinematic_stations(robot, n_stations, rng, setup=setup, level=level)
@@ -106,14 +106,14 @@ def make_kinematic_dataset(
         f"q{i + 1}_{'deg' if j.type == 'revolute' else 'mm'}"
         for i, j in enumerate(robot.table.joints)
     ]
-    rows = [",".join(["id", *cols])]
+    rows = []
     for k in range(n_stations):
         vals = [
             np.degrees(v) if j.type == "revolute" else 1000 * v
             for v, j in zip(s["Q"][k], robot.table.joints, strict=True)
         ]
-        rows.append(",".join([ids[k], *(f"{v:.9f}" for v in vals)]))
-    (d / "joints.csv").write_text("\n".join(rows) + "\n")
+        rows.append([ids[k], *(f"{v:.9f}" for v in vals)])
+    (d / "joints.csv").write_text(csv_text(["id", *cols], rows, lineterminator="\n"))
     write_poses_csv(d / "target_poses.csv", PoseTable(s["N"], ids, "T_cam_target"))
     write_poses_csv(
         d / "robot_poses.csv",

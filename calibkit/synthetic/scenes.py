@@ -550,14 +550,15 @@ def write_rgbd_frame(
 
 def write_boxes_csv(out: Path, rows: list[tuple[str, int, np.ndarray]]) -> None:
     """``boxes.csv``: the true (visible-part) box of every label, pixels."""
-    import csv
-
-    from calibkit.io import atomic_write
+    from calibkit.io import atomic_write, csv_text
 
     with atomic_write(out / Layout.BOXES, newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["frame", "box", "class", "x0", "y0", "x1", "y1"])
-        w.writerows([name, k, 0, *(f"{v:.2f}" for v in b)] for name, k, b in rows)
+        fh.write(
+            csv_text(
+                ["frame", "box", "class", "x0", "y0", "x1", "y1"],
+                [[name, k, 0, *(f"{v:.2f}" for v in b)] for name, k, b in rows],
+            )
+        )
 
 
 def transform_entry(T: np.ndarray) -> dict[str, Any]:
@@ -627,10 +628,9 @@ def make_scene_dataset(
     repeated-trials experiment measures each target several times. ``truth.csv`` names
     the physical object of every row in ``target`` (``NNN-j``) and its ``trial``.
     """
-    import csv
 
     from calibkit.camera import save_camera
-    from calibkit.io import atomic_write
+    from calibkit.io import atomic_write, csv_text
     from calibkit.io import provenance as made
 
     prov = dict(provenance) if provenance is not None else made()
@@ -685,8 +685,7 @@ def make_scene_dataset(
             rows_t.append([*row, f"{i:03d}-{j}", t])
     write_boxes_csv(out, rows_b)
     with atomic_write(out / Layout.TRUTH, newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(
+        header = (
             [
                 "frame",
                 "box",
@@ -716,7 +715,7 @@ def make_scene_dataset(
             )
             + ["target", "trial"]
         )
-        w.writerows(rows_t)
+        fh.write(csv_text(header, rows_t))
     if T_ee_cam is not None:
         from calibkit.io import PoseTable, write_poses_csv
 

@@ -366,8 +366,7 @@ def _point_stream(
     out: Path, st: dict[str, Any], names: list[str], c_base: np.ndarray, rng: np.random.Generator
 ) -> list[list[Any]]:
     """``points.csv`` with the noise model of :func:`vibration_points`; the truth rows."""
-    from calibkit.datasets import csv_text
-    from calibkit.io import atomic_write
+    from calibkit.io import atomic_write, csv_text
 
     pts = vibration_points(st, c_base, rng)
     rows = zip(pts["frame"], pts["t_s"], pts["target"], pts["p_cam"], pts["truth_cam"], pts["truth_base"], strict=True)  # fmt: skip
@@ -388,8 +387,7 @@ def _write_stream_truth(
     out: Path, st: dict[str, Any], names: list[str], truth_rows: list[list[Any]]
 ) -> None:
     """``truth.csv``, ``frames.csv`` and the nominal robot poses of every frame."""
-    from calibkit.datasets import csv_text
-    from calibkit.io import PoseTable, atomic_write, write_poses_csv
+    from calibkit.io import PoseTable, atomic_write, csv_text, write_poses_csv
 
     header = ["frame", "t_s", "box", "target", "x_cam_m", "y_cam_m", "z_cam_m", "x_base_m", "y_base_m", "z_base_m"]  # fmt: skip
     with atomic_write(out / Layout.TRUTH, newline="") as fh:
