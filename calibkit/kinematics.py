@@ -723,7 +723,8 @@ class Robot:
             return qa  # the common case, checked at once; the loops below name the culprit
         for k, j in enumerate(self.table.joints):
             # Beyond a full turn (or the table's own wider limits) a revolute value is degrees
-            # given as radians: 90 "rad" is 14 turns. Checked with --no-limits too.
+            # given as radians: 90 "rad" is 14 turns. With --no-limits the user says the
+            # values are deliberate (published FK test vectors): a warning, not an error.
             reach = max(2 * np.pi, abs(j.lower or 0.0), abs(j.upper or 0.0)) + 1e-9
             if j.type == "prismatic" and np.any(np.abs(Q[:, k]) > MAX_PRISMATIC_M):
                 r = int(np.argmax(np.abs(Q[:, k]) > MAX_PRISMATIC_M))
@@ -734,10 +735,13 @@ class Robot:
             if j.type == "revolute" and np.any(np.abs(Q[:, k]) > reach):
                 r = int(np.argmax(np.abs(Q[:, k]) > reach))
                 row = f"row {r + 1}: " if qa.ndim > 1 else ""
-                raise InputError(
+                msg = (
                     f"{pre}{row}{j.name} = {Q[r, k]:.4g} rad is more than a full turn: these look like "
                     "degrees (give --deg, or q1_deg… columns); revolute joints are in radians"
                 )
+                if check_limits:
+                    raise InputError(msg)
+                warnings.warn(msg + "; used as given (--no-limits)", CalibkitWarning, stacklevel=2)
         if check_limits:
             Q = qa.reshape(-1, self.n_joints)
             for k, j in enumerate(self.table.joints):
@@ -990,11 +994,32 @@ class UrdfComparison:
     max_position_error_m: float
     max_rotation_error_rad: float
     joint_names: tuple[str, ...]
+    #: right angles the URDF printed rounded; the ``*_exact`` errors read them exactly
+    rounded: Any = None
+    max_position_error_exact_m: float | None = None
+    max_rotation_error_exact_rad: float | None = None
 
     def passed(self, *, position_tol_m: float = 1e-6, rotation_tol_rad: float = 1e-6) -> bool:
+        """Within the tolerances against the file as printed, or against its exact right
+        angles when the file rounded them (:meth:`explained_by_rounding`)."""
         return (
             self.max_position_error_m <= position_tol_m
             and self.max_rotation_error_rad <= rotation_tol_rad
+        ) or self.explained_by_rounding(
+            position_tol_m=position_tol_m, rotation_tol_rad=rotation_tol_rad
+        )
+
+    def explained_by_rounding(
+        self, *, position_tol_m: float = 1e-6, rotation_tol_rad: float = 1e-6
+    ) -> bool:
+        """Whether the table matches the URDF once its rounded right angles are exact."""
+        return (
+            self.rounded is not None
+            and self.rounded.count > 0
+            and self.max_position_error_exact_m is not None
+            and self.max_rotation_error_exact_rad is not None
+            and self.max_position_error_exact_m <= position_tol_m
+            and self.max_rotation_error_exact_rad <= rotation_tol_rad
         )
 
 
@@ -1019,13 +1044,48 @@ def compare_with_urdf(
 ) -> UrdfComparison:
     """Compare ``robot``'s forward kinematics with a URDF's over ``n`` random configurations.
 
-    Joints of the URDF that do not move ``tip_link`` (grippers, fingers) are locked
-    at zero. The constant base and tip offsets between the two frame choices are
-    estimated in closed form (rotation axes aligned by SVD, translations by linear
-    least squares), then the worst residual is reported.
+    The URDF's chain is read as :func:`calibkit.urdf.urdf_chain` reads it (joints that do
+    not move ``tip_link`` locked, continuous joints one variable each, links looked up as
+    links even where a joint has the same name). The constant base and tip offsets between
+    the two frame choices are estimated in closed form (rotation axes aligned by SVD,
+    translations by linear least squares), then the worst residual is reported — against
+    the file's angles as printed and, when the file printed right angles rounded, against
+    the exact angles too (:attr:`UrdfComparison.rounded`).
     """
-    import pinocchio as pin
+    from calibkit.urdf import urdf_chain
 
+    chain = urdf_chain(urdf, base=base_link, tip=tip_link)
+    if chain.n_joints != robot.n_joints:
+        raise InputError(
+            f"{urdf}: the chain {chain.base} -> {chain.tip} has {chain.n_joints} joints "
+            f"({', '.join(chain.joint_names)}), robot {robot.name!r} has {robot.n_joints}"
+        )
+    Q = robot.random_configurations(n, rng)
+    D = robot.fk_many(Q, check_limits=False)
+    exact = _offsets_and_error(chain.fk_many(Q), D)
+    written = (
+        _offsets_and_error(chain.as_written().fk_many(Q), D) if chain.rounding.count else exact
+    )
+    A, B, pos_m, rot_rad = written
+    return UrdfComparison(
+        urdf=str(urdf),
+        base_link=chain.base,
+        tip_link=chain.tip,
+        n_configurations=n,
+        T_urdfbase_base=A,
+        T_ee_tip=B,
+        max_position_error_m=pos_m,
+        max_rotation_error_rad=rot_rad,
+        joint_names=chain.joint_names,
+        rounded=chain.rounding,
+        max_position_error_exact_m=exact[2],
+        max_rotation_error_exact_rad=exact[3],
+    )
+
+
+def _offsets_and_error(U: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """The constant transforms A, B with U_k ≈ A D_k B (two frame choices of one chain),
+    and the largest position (m) and rotation (rad) residual."""
     from calibkit.geometry import (
         average_transforms,
         invert_transform,
@@ -1033,54 +1093,7 @@ def compare_with_urdf(
         rotvec_from_matrix,
         transform_distance,
     )
-    from calibkit.urdf import check_urdf
 
-    up = Path(urdf)
-    if not up.exists():
-        raise InputError(f"{up}: URDF file not found")
-    check_urdf(up)
-    from calibkit.paths import native_stderr_captured
-
-    try:
-        with native_stderr_captured():  # the C++ parser prints its own complaints
-            full = pin.buildModelFromUrdf(str(up))
-    except (RuntimeError, ValueError) as exc:
-        raise InputError(
-            f"{up}: cannot read URDF: {str(exc).strip().splitlines()[0] if str(exc).strip() else 'parse error'}"
-        ) from None
-    names = [f.name for f in full.frames]
-    if tip_link is None:
-        tip_link = next((c for c in _TIP_CANDIDATES if c in names), None)
-        if tip_link is None:
-            raise InputError(
-                f"{up}: cannot guess the flange link; pass tip_link (links: {', '.join(names)})"
-            )
-    for lk in (tip_link, base_link):
-        if lk is not None and lk not in names:
-            raise InputError(
-                f"{up}: no link {lk!r}; links: {', '.join(n for n in names if n != 'universe')}"
-            )
-    tip_joint = full.frames[full.getFrameId(tip_link)].parentJoint
-    chain = [int(i) for i in full.supports[tip_joint] if int(i) != 0]
-    lock = [i for i in range(1, full.njoints) if i not in chain]
-    model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
-    if model.nq != robot.n_joints:
-        raise InputError(
-            f"{up}: the chain to {tip_link!r} has {model.nq} joints "
-            f"({', '.join(model.names[1:])}), robot {robot.name!r} has {robot.n_joints}"
-        )
-    data = model.createData()
-    tip_id = model.getFrameId(tip_link)
-    base_id = model.getFrameId(base_link) if base_link is not None else None
-    Q = robot.random_configurations(n, rng)
-    U = np.empty((n, 4, 4))
-    for k, q in enumerate(Q):
-        pin.framesForwardKinematics(model, data, q)
-        T = np.array(data.oMf[tip_id].homogeneous)
-        if base_id is not None:
-            T = invert_transform(np.array(data.oMf[base_id].homogeneous)) @ T
-        U[k] = T
-    D = robot.fk_many(Q, check_limits=False)
     # Relative motions about configuration 0: U_k U_0⁻¹ = A (D_k D_0⁻¹) A⁻¹.
     dU = U[1:] @ invert_transform(U[0])
     dD = D[1:] @ invert_transform(D[0])
@@ -1100,17 +1113,7 @@ def compare_with_urdf(
     A = make_transform(R_A, t_A)
     B = average_transforms(invert_transform(D) @ invert_transform(A) @ U)
     pos_mm, rot_deg = transform_distance(U, A @ D @ B)
-    return UrdfComparison(
-        urdf=str(up),
-        base_link=base_link if base_link is not None else model.frames[1].name,
-        tip_link=tip_link,
-        n_configurations=n,
-        T_urdfbase_base=A,
-        T_ee_tip=B,
-        max_position_error_m=float(np.max(pos_mm)) / 1000.0,
-        max_rotation_error_rad=float(np.deg2rad(np.max(rot_deg))),
-        joint_names=tuple(model.names[1:]),
-    )
+    return A, B, float(np.max(pos_mm)) / 1000.0, float(np.deg2rad(np.max(rot_deg)))
 
 
 # --------------------------------------------------------------------------- URDF → table
@@ -1190,14 +1193,13 @@ def prove(
     """Largest FK difference between ``table`` and ``chain`` over ``n`` configurations."""
     rng = rng if rng is not None else np.random.default_rng(0)
     Q = _sample(chain, n, rng)
-    dp = dr = 0.0
-    for q in Q:
-        A, B = table.fk_reference(q), chain.fk(q)
-        dp = max(dp, float(np.linalg.norm(A[:3, 3] - B[:3, 3])))
-        R = A[:3, :3].T @ B[:3, :3]
-        s = 0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-        dr = max(dr, float(np.arctan2(s, (np.trace(R) - 1) / 2)))  # precise for small angles
-    return DhProof(n, dp, dr)
+    A = Robot(table).fk_many(Q, check_limits=False)
+    B = chain.fk_many(Q)
+    dp = float(np.linalg.norm(A[:, :3, 3] - B[:, :3, 3], axis=1).max())
+    R = np.swapaxes(A[:, :3, :3], 1, 2) @ B[:, :3, :3]
+    v = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], 1)
+    ang = np.arctan2(0.5 * np.linalg.norm(v, axis=1), (np.trace(R, axis1=1, axis2=2) - 1) / 2)
+    return DhProof(n, dp, float(ang.max()))  # arctan2: precise for small angles
 
 
 def urdf_robot(
@@ -1214,4 +1216,27 @@ def urdf_robot(
             f"{path}: the chain {chain.base} → {chain.tip} has no exact DH form "
             f"(off by {proof.max_position_m * 1000:.3g} mm / {np.degrees(proof.max_rotation_rad):.3g}°); please report this URDF"
         )
+    rounding_note(chain, table)
     return Robot(table)
+
+
+def rounding_note(chain: Any, table: RobotTable, *, n: int = 200) -> DhProof | None:
+    """When ``chain``'s URDF printed right angles rounded, warn that they were read exact,
+    with the largest FK difference of ``table`` against the file as printed; that proof."""
+    if not chain.rounding.count:
+        return None
+    import warnings
+
+    from calibkit.errors import CalibkitWarning
+
+    p = prove(table, chain.as_written(), n=n)
+    if p.max_position_m <= 1e-9 and p.max_rotation_rad <= 1e-9:
+        return p  # printed to enough digits that the snap changes nothing
+    warnings.warn(
+        f"{chain.path}: {chain.rounding.describe()}; against the angles as printed the "
+        f"chain differs by at most {p.max_position_m * 1000:.3g} mm / "
+        f"{np.degrees(p.max_rotation_rad):.2g}°",
+        CalibkitWarning,
+        stacklevel=2,
+    )
+    return p

@@ -31,10 +31,80 @@ import numpy as np
 
 from calibkit.errors import InputError
 
-__all__ = ["UrdfChain", "check_urdf", "mdh_parameters", "table_to_urdf", "urdf_chain"]
+__all__ = [
+    "MAX_CHAIN_JOINTS",
+    "MAX_URDF_JOINTS",
+    "Rounding",
+    "UrdfChain",
+    "UrdfText",
+    "check_urdf",
+    "mdh_parameters",
+    "read_urdf",
+    "table_to_urdf",
+    "urdf_chain",
+]
 
 #: Tip links tried, in order, when none is named.
 TIP_NAMES = ("tool0", "flange", "ee_link", "link_eef", "end_effector", "panda_link8", "link8")
+#: Joints (fixed ones too) a URDF may hold: a larger file is refused before pinocchio
+#: builds it (10 000 joints crash its parser, 2 000 exhaust a gigabyte). A humanoid with
+#: hands has about 100.
+MAX_URDF_JOINTS = 1000
+#: Moving joints a serial chain between the base and tip links may have.
+MAX_CHAIN_JOINTS = 256
+#: Largest |xyz| (m) and |rpy| (rad) of an origin: beyond, not a robot (and overflows).
+MAX_ORIGIN = 1e4
+#: pinocchio's joint models that are one revolute or one prismatic degree of freedom.
+_REVOLUTE = {
+    "JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+    "JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned",
+}  # fmt: skip
+_PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+
+
+@dataclass(frozen=True)
+class Rounding:
+    """Right angles a URDF printed rounded (``1.5708``, ``3.1416``): each origin angle that
+    is a multiple of π/2 rounded to the decimals it is printed with is read as that exact
+    multiple. ``count`` angles were snapped, the largest by ``max_rad``."""
+
+    count: int = 0
+    max_rad: float = 0.0
+    fewest_decimals: int | None = None
+
+    def describe(self) -> str:
+        if not self.count:
+            return ""
+        return (
+            f"{self.count} right angle(s) printed rounded (to {self.fewest_decimals} decimals) "
+            f"read as exact multiples of 90° (largest correction {self.max_rad:.2g} rad)"
+        )
+
+
+@dataclass(frozen=True)
+class UrdfText:
+    """A checked URDF: its text as written, the text with rounded right angles snapped
+    (:class:`Rounding`), and its mimic joints (name → (joint it follows, multiplier, offset))."""
+
+    path: Path
+    written: str
+    snapped: str
+    rounding: Rounding
+    mimic: dict[str, tuple[str, float, float]]
+
+
+def _snap_angle(token: str) -> float | None:
+    """The multiple of π/2 that ``token`` is, printed to its own decimals; else None."""
+    t = token.strip()
+    if "e" in t.lower() or "." not in t:
+        return None
+    decimals = len(t.split(".", 1)[1])
+    v = float(t)
+    k = round(v / (np.pi / 2))
+    exact = k * (np.pi / 2)
+    if k == 0 or exact == v or decimals > 15:
+        return None
+    return exact if float(f"{exact:.{decimals}f}") == v else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,10 +122,18 @@ class UrdfChain:
     joint_types: tuple[str, ...]  # revolute | prismatic
     lower: tuple[float | None, ...]
     upper: tuple[float | None, ...]
+    #: right angles the file printed rounded, snapped before the model was built
+    rounding: Rounding = Rounding()
 
     @property
     def n_joints(self) -> int:
         return len(self.joint_names)
+
+    def as_written(self) -> UrdfChain:
+        """The same chain with the file's angles exactly as printed (no snapping)."""
+        if not self.rounding.count:
+            return self
+        return urdf_chain(self.path, base=self.base, tip=self.tip, as_written=True)
 
     def pin_q(self, q: np.ndarray) -> np.ndarray:
         """pinocchio's configuration vector for joint values ``q`` (rad / m)."""
@@ -68,56 +146,90 @@ class UrdfChain:
                 out[j.idx_q] = q[k]
         return out
 
+    def local_axes(self) -> np.ndarray:
+        """Each joint's unit axis in its own frame (n, 3), from pinocchio's joint model."""
+        out = np.zeros((self.n_joints, 3))
+        for k in range(self.n_joints):
+            j = self.model.joints[k + 1]
+            sn = j.shortname()
+            if sn.endswith(("X", "Y", "Z")) and "Unaligned" not in sn:
+                out[k, "XYZ".index(sn[-1])] = 1.0
+            else:
+                out[k] = np.asarray(j.extract().axis, float)
+        return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+    def _world(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World transforms of every joint frame (m, n + 1, 4, 4; index 0 the universe) at
+        configurations ``Q`` (m, n), by batched numpy products over the model's joint
+        placements (pinocchio's data for a long chain costs megabytes per joint), and the
+        joint axes (n, 3) in the joint frames."""
+        model = self.model
+        Q = np.atleast_2d(np.asarray(Q, float))
+        m, n = Q.shape
+        axes = self.local_axes()
+        W = np.empty((m, n + 1, 4, 4))
+        W[:, 0] = np.eye(4)
+        for k in range(n):
+            jid = k + 1
+            parent = int(model.parents[jid])
+            P = W[:, parent] @ np.asarray(model.jointPlacements[jid].homogeneous)
+            M = np.tile(np.eye(4), (m, 1, 1))
+            a = axes[k]
+            if self.joint_types[k] == "revolute":
+                c, s = np.cos(Q[:, k]), np.sin(Q[:, k])
+                K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+                M[:, :3, :3] += s[:, None, None] * K + (1 - c)[:, None, None] * (K @ K)
+            else:
+                M[:, :3, 3] = Q[:, k : k + 1] * a
+            W[:, jid] = P @ M
+        return W, axes
+
+    def _frames(self, W: np.ndarray, link: str) -> np.ndarray:
+        f = self.model.frames[self.frame_id(link)]
+        return W[:, int(f.parentJoint)] @ np.asarray(f.placement.homogeneous)
+
     def fk(self, q: np.ndarray) -> np.ndarray:
         """``T_base_tip`` at joint values ``q`` (4×4)."""
-        import pinocchio as pin
+        return self.fk_many(np.asarray(q, float)[None])[0]
 
-        data = self.model.createData()
-        pin.framesForwardKinematics(self.model, data, self.pin_q(np.asarray(q, float)))
-        T_w_tip = np.array(data.oMf[self.model.getFrameId(self.tip)].homogeneous)
-        T_w_base = np.array(data.oMf[self.model.getFrameId(self.base)].homogeneous)
-        return np.linalg.solve(T_w_base, T_w_tip)
+    def fk_many(self, Q: np.ndarray) -> np.ndarray:
+        """``T_base_tip`` at each row of ``Q`` (m, n; rad / m) → (m, 4, 4)."""
+        W, _ = self._world(Q)
+        return np.linalg.solve(self._frames(W, self.base), self._frames(W, self.tip))
+
+    def frame_id(self, link: str) -> int:
+        """The BODY frame of ``link`` (a joint may share a link's name: URDF keeps them apart)."""
+        return _body_id(self.model, link)
 
     def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """At the zero configuration, in the base frame: each joint's unit axis (n, 3), a
         point on it (n, 3) and the tip pose (4×4)."""
-        import pinocchio as pin
-
-        model = self.model
-        data = model.createData()
-        q0 = self.pin_q(np.zeros(self.n_joints))
-        pin.computeJointJacobians(model, data, q0)
-        pin.framesForwardKinematics(model, data, q0)
-        T_w_base = np.array(data.oMf[model.getFrameId(self.base)].homogeneous)
-        Rb, tb = T_w_base[:3, :3], T_w_base[:3, 3]
-        dirs, points = [], []
-        for k, jid in enumerate(range(1, model.njoints)):
-            J = np.array(pin.getJointJacobian(model, data, jid, pin.ReferenceFrame.WORLD)).reshape(
-                6, -1
-            )
-            col = J[:, model.joints[jid].idx_v]
-            v, w = col[:3], col[3:]
-            o = np.array(data.oMi[jid].translation)
-            if self.joint_types[k] == "revolute":
-                n = np.linalg.norm(w)
-                w = w / n
-                p = np.cross(w, v / n)  # the point of the axis closest to the world origin
-            else:
-                w = v / np.linalg.norm(v)
-                p = o
-            dirs.append(Rb.T @ w)
-            points.append(Rb.T @ (p - tb))
-        return np.array(dirs), np.array(points), self.fk(np.zeros(self.n_joints))
+        W, local = self._world(np.zeros((1, self.n_joints)))
+        T_base = self._frames(W, self.base)[0]
+        inv = np.linalg.inv(T_base)
+        Wb = inv @ W[0, 1:]  # joint frames in the base frame
+        dirs = np.einsum("kij,kj->ki", Wb[:, :3, :3], local)
+        points = Wb[:, :3, 3].copy()
+        return dirs, points, inv @ self._frames(W, self.tip)[0]
 
 
 def check_urdf(path: Path) -> None:
-    """A URDF that pinocchio can read without surprises: well-formed XML with a ``<robot>``
-    root, and every ``xyz``, ``rpy`` and joint limit a finite number (NaN or text would
-    otherwise reach the C++ parser, which prints to the terminal and may accept it)."""
+    """A URDF that pinocchio can read without surprises (see :func:`read_urdf`)."""
+    read_urdf(path)
+
+
+def read_urdf(path: str | os.PathLike[str]) -> UrdfText:
+    """Read and check a URDF before pinocchio sees it: well-formed XML with a ``<robot>``
+    root; every ``xyz``, ``rpy`` and joint limit a finite number of sane size (NaN, text or
+    1e300 would otherwise reach the C++ parser, which prints to the terminal, may accept
+    it, or overflows); every link and joint named; every moving joint's axis a direction;
+    at most :data:`MAX_URDF_JOINTS` joints. Rounded right angles are snapped
+    (:class:`Rounding`) in :attr:`UrdfText.snapped`."""
     import xml.etree.ElementTree as ET
 
     from calibkit.paths import read_text
 
+    path = Path(path)
     text = read_text(path, what="URDF file", max_bytes=64 * 2**20)
     try:
         root = ET.fromstring(text)
@@ -125,6 +237,14 @@ def check_urdf(path: Path) -> None:
         raise InputError(f"{path}: not a valid URDF (XML: {exc})") from None
     if root.tag != "robot":
         raise InputError(f"{path}: not a URDF (the root element is <{root.tag}>, not <robot>)")
+    joints = root.findall("joint")
+    if len(joints) > MAX_URDF_JOINTS:
+        raise InputError(
+            f"{path}: {len(joints)} joints; calibkit reads URDFs of at most {MAX_URDF_JOINTS}"
+        )
+    for el in [*root.findall("link"), *joints]:
+        if not (el.get("name") or "").strip():
+            raise InputError(f"{path}: a <{el.tag}> without a name; every link and joint needs one")
     counts = {"xyz": 3, "rpy": 3, "lower": 1, "upper": 1, "effort": 1, "velocity": 1}
     for el in root.iter():
         for attr, n in counts.items():
@@ -135,14 +255,75 @@ def check_urdf(path: Path) -> None:
                 vals = [float(v) for v in raw.split()]
             except ValueError:
                 vals = []
-            if len(vals) != n or not np.isfinite(vals).all():
+            bad = len(vals) != n or not np.isfinite(vals).all()
+            huge = not bad and attr in ("xyz", "rpy") and max(map(abs, vals)) > MAX_ORIGIN
+            if bad or huge:
                 owner = el.get("name") or next(
                     (p.get("name") for p in root.iter() if el in list(p)), None
                 )
                 where = f" (in {owner})" if owner else ""
-                raise InputError(
-                    f"{path}: <{el.tag} {attr}={raw!r}>{where} must be {n} finite number(s)"
+                what = (
+                    f"must be {n} finite number(s)"
+                    if bad
+                    else f"is beyond any robot (|value| at most {MAX_ORIGIN:g} m or rad)"
                 )
+                raise InputError(f"{path}: <{el.tag} {attr}={raw!r}>{where} {what}")
+    mimic: dict[str, tuple[str, float, float]] = {}
+    for j in joints:
+        name, kind = j.get("name", ""), j.get("type", "")
+        ax = j.find("axis")
+        if kind in ("revolute", "continuous", "prismatic") and ax is not None:
+            v = [float(x) for x in ax.get("xyz", "1 0 0").split()]
+            if np.linalg.norm(v) < 1e-12:
+                raise InputError(f"{path}: joint {name} axis {ax.get('xyz')} has no direction")
+        m = j.find("mimic")
+        if m is not None:
+            try:
+                mult, off = float(m.get("multiplier", "1")), float(m.get("offset", "0"))
+            except ValueError:
+                raise InputError(
+                    f"{path}: joint {name}: <mimic> multiplier/offset not numbers"
+                ) from None
+            mimic[name] = (m.get("joint", ""), mult, off)
+    count, largest, fewest = 0, 0.0, None
+    for o in root.iter("origin"):
+        toks = o.get("rpy", "").split()
+        snapped = [_snap_angle(t) for t in toks]
+        if any(s is not None for s in snapped):
+            for t, s in zip(toks, snapped, strict=True):
+                if s is not None:
+                    count += 1
+                    largest = max(largest, abs(s - float(t)))
+                    dec = len(t.split(".", 1)[1])
+                    fewest = dec if fewest is None else min(fewest, dec)
+            o.set(
+                "rpy",
+                " ".join(
+                    repr(s) if s is not None else t for t, s in zip(toks, snapped, strict=True)
+                ),
+            )
+    snapped_text = ET.tostring(root, encoding="unicode") if count else text
+    return UrdfText(path, text, snapped_text, Rounding(count, largest, fewest), mimic)
+
+
+def _body_id(model: Any, link: str) -> int:
+    import pinocchio as pin
+
+    return int(model.getFrameId(link, pin.FrameType.BODY))
+
+
+def _build_model(text: str, up: Path) -> Any:
+    """pinocchio's model of a checked URDF text (its C++ complaints captured)."""
+    import pinocchio as pin
+
+    from calibkit.paths import native_stderr_captured
+
+    try:
+        with native_stderr_captured():
+            return pin.buildModelFromXML(text)
+    except (RuntimeError, ValueError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "parse error"
+        raise InputError(f"{up}: cannot read URDF: {first}") from None
 
 
 def _leaf_links(model: Any) -> list[str]:
@@ -159,25 +340,23 @@ def _leaf_links(model: Any) -> list[str]:
 
 
 def urdf_chain(
-    path: str | os.PathLike[str], *, base: str | None = None, tip: str | None = None
+    path: str | os.PathLike[str],
+    *,
+    base: str | None = None,
+    tip: str | None = None,
+    as_written: bool = False,
 ) -> UrdfChain:
     """The chain of ``path`` from ``base`` (default: the root link) to ``tip`` (default:
     a link named like a flange — :data:`TIP_NAMES` — else the single leaf link, else an
-    error listing the candidates)."""
+    error listing the candidates). Rounded right angles are snapped (:class:`Rounding`)
+    unless ``as_written``."""
     import pinocchio as pin
-
-    from calibkit.paths import native_stderr_captured
 
     up = Path(path)
     if not up.exists():
         raise InputError(f"{up}: URDF file not found")
-    check_urdf(up)  # refuses folders, FIFOs and devices, oversized files, bad XML and numbers
-    try:
-        with native_stderr_captured():
-            full = pin.buildModelFromUrdf(str(up))
-    except (RuntimeError, ValueError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "parse error"
-        raise InputError(f"{up}: cannot read URDF: {first}") from None
+    ut = read_urdf(up)  # refuses folders, FIFOs and devices, oversized files, bad XML and numbers
+    full = _build_model(ut.written if as_written else ut.snapped, up)
     links = [f.name for f in full.frames if f.type == pin.FrameType.BODY]
     if base is None:
         base = links[0] if links else "universe"
@@ -193,8 +372,8 @@ def urdf_chain(
     for what, lk in (("--base-frame", base), ("--tip-frame", tip)):
         if lk not in links:
             raise InputError(f"{up}: {what} {lk}: no such link; links: {', '.join(links)}")
-    tip_joint = full.frames[full.getFrameId(tip)].parentJoint
-    base_joint = full.frames[full.getFrameId(base)].parentJoint
+    tip_joint = full.frames[_body_id(full, tip)].parentJoint
+    base_joint = full.frames[_body_id(full, base)].parentJoint
     chain = [int(i) for i in full.supports[tip_joint] if int(i) != 0]
     below = {int(i) for i in full.supports[base_joint] if int(i) != 0}
     if base_joint and base_joint not in chain:
@@ -202,6 +381,20 @@ def urdf_chain(
     moving = [i for i in chain if i not in below]
     if not moving:
         raise InputError(f"{up}: no joint moves {tip} relative to {base}")
+    if len(moving) > MAX_CHAIN_JOINTS:
+        raise InputError(
+            f"{up}: the chain {base} -> {tip} has {len(moving)} moving joints; calibkit's "
+            f"serial chains have at most {MAX_CHAIN_JOINTS}"
+        )
+    for i in moving:
+        jn = str(full.names[i])
+        if jn in ut.mimic:
+            lead, mult, off = ut.mimic[jn]
+            raise InputError(
+                f"{up}: joint {jn} mimics {lead} (q = {mult:g}·{lead} + {off:g}) on the chain "
+                f"{base} -> {tip}: a DH table has one free variable per joint; calibkit does "
+                "not represent mimic joints (give a --tip-frame before it, or remove the mimic)"
+            )
     lock = [i for i in range(1, full.njoints) if i not in moving]
     model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
     types: list[str] = []
@@ -211,13 +404,16 @@ def urdf_chain(
     for jid in range(1, model.njoints):
         j = model.joints[jid]
         sn = j.shortname()
-        if "Prismatic" in sn or sn.startswith("JointModelP"):
+        if sn in _PRISMATIC:
             types.append("prismatic")
-        elif "Revolute" in sn or sn.startswith("JointModelR"):
+        elif sn in _REVOLUTE:
             types.append("revolute")
         else:
+            short = sn.removeprefix("JointModel").lower()
+            kind = {"freeflyer": "floating"}.get(short, short)
             raise InputError(
-                f"{up}: joint {model.names[jid]} is a {sn}: only revolute and prismatic joints form a DH chain"
+                f"{up}: joint {model.names[jid]} is {kind}: only revolute and prismatic joints "
+                "form a DH chain"
             )
         names.append(str(model.names[jid]))
         if j.nq == 2:  # continuous
@@ -241,6 +437,7 @@ def urdf_chain(
         tuple(types),
         tuple(lo),
         tuple(hi),
+        Rounding() if as_written else ut.rounding,
     )
 
 

@@ -134,13 +134,20 @@ def box_filter(min_confidence: float, min_area_px: float, max_depth_m: float | N
 
 
 def robot_frame_options(f: Any) -> Any:
-    """``--base-frame`` / ``--tip-frame``: the chain of a URDF ``--robot``."""
+    """``--base-frame`` / ``--tip-frame`` (aliases ``--base-link`` / ``--tip-link``, one
+    name on every command): the chain of a URDF ``--robot``."""
     f = click.option(
         "--tip-frame",
-        help="With a URDF --robot: the flange link (default: tool0 / flange / ee_link, else the single leaf link).",
+        "--tip-link",
+        "tip_frame",
+        help="With a URDF: the flange link (default: tool0 / flange / ee_link, else the single "
+        "leaf link). Alias --tip-link.",
     )(f)
     return click.option(
-        "--base-frame", help="With a URDF --robot: the base link (default: the URDF's root link)."
+        "--base-frame",
+        "--base-link",
+        "base_frame",
+        help="With a URDF: the base link (default: the URDF's root link). Alias --base-link.",
     )(f)
 
 

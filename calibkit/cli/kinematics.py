@@ -288,15 +288,16 @@ def robot_convert(
     src = robot_file(name)
     obj.outputs([src]).file(dst, suffixes=(".yaml", ".yml"), what="robot tables")
     if name.lower().endswith(".urdf"):
-        from calibkit.kinematics import table_from_urdf
+        from calibkit.kinematics import rounding_note, table_from_urdf
         from calibkit.urdf import urdf_chain
 
         chain = urdf_chain(name, base=base_frame, tip=tip_frame)
         table, proof = table_from_urdf(
             chain, convention="dh" if to == "dh" else "mdh", n_check=n_check
         )
+        rounding_note(chain, table)
         click.echo(
-            f"{chain.base} -> {chain.tip}: {chain.n_joints} joints ({', '.join(chain.joint_names)}); "
+            f"{chain.base} -> {chain.tip}: {chain.n_joints} joints ({_names(chain.joint_names)}); "
             f"largest FK difference over {proof.n} random configurations: "
             f"{proof.max_position_m:.2e} m, {proof.max_rotation_rad:.2e} rad"
         )
@@ -317,9 +318,16 @@ def robot_convert(
     obj.info(f"wrote {table.name} ({table.convention}) to {dst}")
 
 
+def _names(names: tuple[str, ...], most: int = 8) -> str:
+    """Joint names for a line: all of a short chain, the ends of a long one."""
+    if len(names) <= most:
+        return ", ".join(names)
+    return f"{', '.join(names[: most - 2])}, …, {names[-1]}"
+
+
 @robot.command(
     "check",
-    epilog="\b\nExamples:\n  calibkit robot check panda --urdf panda.urdf\n  calibkit robot check ur5 --urdf ur5_robot.urdf --tip-link tool0 -n 500",
+    epilog="\b\nExamples:\n  calibkit robot check panda --urdf panda.urdf\n  calibkit robot check ur5 --urdf ur5_robot.urdf --tip-frame tool0 -n 500",
 )
 @click.argument("name")
 @robot_frame_options
@@ -327,12 +335,7 @@ def robot_convert(
     "--urdf",
     required=True,
     type=click.Path(dir_okay=False, path_type=Path),
-    help="URDF file to compare with.",
-)
-@click.option("--base-link", help="URDF link taken as the robot base (default: the URDF root).")
-@click.option(
-    "--tip-link",
-    help="URDF link taken as the flange (default: tool0 / flange / *_link8 / ee_link).",
+    help="URDF file to compare with (its chain: --base-frame -> --tip-frame).",
 )
 @click.option(
     "-n",
@@ -355,8 +358,6 @@ def robot_check(
     base_frame,
     tip_frame,
     urdf,
-    base_link,
-    tip_link,
     n_configs,
     seed,
     position_tol_mm,
@@ -367,17 +368,21 @@ def robot_check(
     The constant offsets between the two base frames and the two flange frames
     are estimated first (URDFs and DH tables rarely put frames in the same place);
     then the worst residual over random configurations is reported. Exit 3 when it
-    exceeds the tolerances.
+    exceeds the tolerances, unless the URDF printed its right angles rounded (1.5708)
+    and the table matches it with them exact: then "consistent with the URDF's rounded
+    angles". --base-frame / --tip-frame name the links of the URDF (and of NAME when it
+    is a URDF too).
     """
     from calibkit.geometry import euler_from_matrix
     from calibkit.kinematics import compare_with_urdf
 
-    r = resolve_robot(name, base_frame, tip_frame)
+    is_urdf = name.lower().endswith(".urdf")
+    r = resolve_robot(name, base_frame if is_urdf else None, tip_frame if is_urdf else None)
     c = compare_with_urdf(
         r,
         urdf,
-        base_link=base_link,
-        tip_link=tip_link,
+        base_link=base_frame,
+        tip_link=tip_frame,
         n=n_configs,
         rng=np.random.default_rng(seed),
     )
@@ -390,9 +395,17 @@ def robot_check(
     click.echo(
         f"worst residual over {c.n_configurations} configurations: position {c.max_position_error_m * 1000:.3g} mm, rotation {np.rad2deg(c.max_rotation_error_rad):.3g} deg"
     )
-    ok = c.passed(
-        position_tol_m=position_tol_mm / 1000, rotation_tol_rad=np.deg2rad(rotation_tol_deg)
-    )
+    tols = {
+        "position_tol_m": position_tol_mm / 1000,
+        "rotation_tol_rad": np.deg2rad(rotation_tol_deg),
+    }
+    ok = c.passed(**tols)
+    if c.explained_by_rounding(**tols) and c.max_position_error_exact_m is not None:
+        click.echo(
+            f"consistent with the URDF's rounded angles ({c.rounded.describe()}): max "
+            f"{c.max_position_error_m * 1000:.3g} mm against the angles as printed, "
+            f"{c.max_position_error_exact_m * 1000:.2g} mm with them exact"
+        )
     click.echo("check: " + ("PASS" if ok else "FAIL"))
     if not ok:
         raise click.exceptions.Exit(3)
