@@ -22,8 +22,8 @@ or ``translation_m`` + ``quaternion_xyzw``), e.g. ``T_imu_cam`` or ``T_ee_tool``
 
 from __future__ import annotations
 
-import itertools
 import os
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from calibkit.errors import InputError
+from calibkit.errors import CalibkitWarning, InputError
 from calibkit.io import PoseTable, read_poses_csv, read_yaml, write_poses_csv
 
 __all__ = [
@@ -156,7 +156,7 @@ def _numeric_lines(path: Path) -> list[tuple[int, list[float]]]:
 
 
 def _read_tum(p: Path, part: str | None, unit: str | None) -> PoseTable:
-    from calibkit.geometry import check_quaternion_xyzw, transform_from_quat_xyzw
+    from calibkit.geometry import QUAT_NORM_SILENT, check_quaternion_xyzw, transform_from_quat_xyzw
 
     rows = _numeric_lines(p)
     bad = [ln for ln, v in rows if len(v) != 8]
@@ -164,21 +164,47 @@ def _read_tum(p: Path, part: str | None, unit: str | None) -> PoseTable:
         raise InputError(
             f"{p}: line {bad[0]}: TUM poses have 8 numbers (timestamp tx ty tz qx qy qz qw)"
         )
-    T = np.array(
-        [
-            transform_from_quat_xyzw(check_quaternion_xyzw(v[4:], source=f"{p}:{ln}"), v[1:4])
-            for ln, v in rows
-        ]
-    )
-    for (l0, v0), (l1, v1) in itertools.pairwise(rows):
-        if v1[0] <= v0[0]:
-            what = "repeats" if v1[0] == v0[0] else "goes back from"
-            raise InputError(
-                f"{p}: line {l1}: timestamp {v1[0]:.6f} {what} {v0[0]:.6f} (line {l0}); TUM "
-                "timestamps must increase"
-            )
+    V = np.array([v for _, v in rows])
+    lines = [ln for ln, _ in rows]
+    bad = np.flatnonzero(~np.isfinite(V[:, 0]))
+    if bad.size:
+        raise InputError(
+            f"{p}: line {lines[bad[0]]}: timestamp {V[bad[0], 0]}; TUM timestamps are finite seconds"
+        )
+    norm_off = np.abs(np.linalg.norm(V[:, 4:], axis=1) - 1)
+    worst = int(np.argmax(norm_off))
+    # the row a bad quaternion is on; the renormalised ones summed up in one warning
+    check_quaternion_xyzw(V[worst, 4:], source=f"{p}:{lines[worst]}", silent_tol=np.inf)
+    if norm_off[worst] > QUAT_NORM_SILENT:
+        n = int((norm_off > QUAT_NORM_SILENT).sum())
+        warnings.warn(
+            f"{p}: {n} of {len(V)} quaternions off unit norm by up to {norm_off[worst]:.3g} "
+            "(printed to few digits); renormalised",
+            CalibkitWarning,
+            stacklevel=2,
+        )
+    q = V[:, 4:] / np.linalg.norm(V[:, 4:], axis=1, keepdims=True)
+    T = np.array([transform_from_quat_xyzw(qi, ti) for qi, ti in zip(q, V[:, 1:4], strict=True)])
+    stamps = np.array([float(f"{t:.6f}") for t in V[:, 0]])  # seconds, µs resolution
+    order = np.argsort(stamps, kind="stable")
+    if np.any(np.diff(order) < 0):
+        warnings.warn(
+            f"{p}: timestamps not in increasing order; poses sorted by time",
+            CalibkitWarning,
+            stacklevel=2,
+        )
+    stamps, T = stamps[order], T[order]
+    keep = np.concatenate([[True], np.diff(stamps) > 0])
+    if not keep.all():
+        warnings.warn(
+            f"{p}: {int((~keep).sum())} pose(s) repeat an earlier time stamp; the first pose at "
+            "each time is kept",
+            CalibkitWarning,
+            stacklevel=2,
+        )
+        stamps, T = stamps[keep], T[keep]
     T[:, :3, 3] *= _unit_scale(unit, p)
-    ids = tuple(f"{v[0]:.6f}" for _, v in rows)  # seconds, µs resolution
+    ids = tuple(f"{t:.6f}" for t in stamps)
     return PoseTable(T, ids, source=str(p))
 
 

@@ -94,6 +94,21 @@ def estimate_stream_offset(
     return off, float(fv[j])
 
 
+def _check_overlap(tr: np.ndarray, tc: np.ndarray, off: float, *, known: bool) -> None:
+    """The board stream, shifted by ``off``, overlaps the robot stream in time (a known
+    offset must be finite; an estimated one is searched within ±1 s of none)."""
+    if not np.isfinite(off):
+        raise InputError(f"--offset-s {off}: the clock offset must be a finite number of seconds")
+    gap = min(tr[-1], tc[-1] + off) - max(tr[0], tc[0] + off)  # the overlap (s), < 0 apart
+    if (known and gap <= 0) or (not known and gap <= -1.0):
+        shift = f" + offset {off:g} s" if known else ""
+        raise InputError(
+            f"the streams do not overlap in time: robot t = [{tr[0]:.6g}, {tr[-1]:.6g}] s, board "
+            f"t{shift} = [{tc[0] + off:.6g}, {tc[-1] + off:.6g}] s"
+            + ("" if known else "; give --offset-s when the clocks differ by more than 1 s")
+        )
+
+
 def _mean_pose(T: np.ndarray) -> np.ndarray:
     from calibkit.geometry import average_transforms
 
@@ -122,6 +137,7 @@ def stations_from_streams(
     tc, Tc = np.asarray(t_cam, float), np.asarray(T_cam, float)
     if mode not in ("still", "all"):
         raise InputError(f"unknown stream mode {mode!r}; use still or all")
+    _check_overlap(tr, tc, 0.0 if offset_s is None else float(offset_s), known=offset_s is not None)
     estimated = offset_s is None
     off, corr = (
         estimate_stream_offset(tr, Tr, tc, Tc)

@@ -498,15 +498,28 @@ def handeye_from_inputs(
     return HandEyeRun(res, st.stations, st.dropped, st.inputs)
 
 
-def _timed_poses(path: str | os.PathLike[str], what: str) -> tuple[Any, Any]:
-    """Times (s) and poses of a pose stream: a TUM file (timestamp first) or a pose CSV
-    whose ``id`` column holds the time in seconds."""
+#: Fewest poses a time-stamped stream may hold.
+MIN_STREAM_POSES = 3
+
+
+def _timed_poses(
+    path: str | os.PathLike[str], what: str, fmt: str | None = None
+) -> tuple[Any, Any]:
+    """Times (s) and poses of a pose stream: a TUM file (timestamp first; ``.txt`` or
+    ``.tum``) or a pose CSV whose ``id`` column holds the time in seconds (``fmt`` names
+    the format). Times are numbers, compared as numbers: finite, sorted; a repeated time
+    keeps its first pose (a warning says how many were dropped)."""
+    import warnings
+
     import numpy as np
 
+    from calibkit.errors import CalibkitWarning
     from calibkit.pose_io import read_pose_file
 
     p = Path(path)
-    table = read_pose_file(p, "tum" if p.suffix.lower() == ".txt" else None)
+    if fmt is None and p.suffix.lower() in (".txt", ".tum"):
+        fmt = "tum"
+    table = read_pose_file(p, fmt)
     try:
         t = np.array([float(i) for i in (table.ids or ())])
     except ValueError:
@@ -515,7 +528,27 @@ def _timed_poses(path: str | os.PathLike[str], what: str) -> tuple[Any, Any]:
         ) from None
     if len(t) != len(table.T):
         raise InputError(f"{p}: {what}: no timestamps (a TUM file, or a pose CSV whose id is t_s)")
-    return t, np.asarray(table.T)
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise InputError(
+            f"{p}: {what}: pose {bad[0] + 1} has time {table.ids[bad[0]]!r}; times must be finite seconds"
+        )  # type: ignore[index]
+    order = np.argsort(t, kind="stable")
+    t, T = t[order], np.asarray(table.T)[order]
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    if not keep.all():
+        warnings.warn(
+            f"{p}: {what}: {int((~keep).sum())} pose(s) repeat an earlier time stamp; the first "
+            "pose at each time is kept",
+            CalibkitWarning,
+            stacklevel=2,
+        )
+        t, T = t[keep], T[keep]
+    if len(t) < MIN_STREAM_POSES:
+        raise InputError(
+            f"{p}: {what}: {len(t)} distinct time stamp(s); a stream needs at least {MIN_STREAM_POSES}"
+        )
+    return t, T
 
 
 def handeye_from_streams(
@@ -527,6 +560,8 @@ def handeye_from_streams(
     mode: str = "still",
     method: str | None = None,
     max_residual: tuple[float, float] | None = None,
+    robot_format: str | None = None,
+    target_format: str | None = None,
 ) -> tuple[HandEyeRun, Any]:
     """``calibkit handeye stream``: stations from a robot pose stream and a board pose
     stream (:func:`calibkit.posestream.stations_from_streams`: clock offset, still
@@ -534,8 +569,8 @@ def handeye_from_streams(
     from calibkit.handeye import PLAUSIBLE_RESIDUAL, calibrate_handeye
     from calibkit.posestream import stations_from_streams
 
-    tr, Tr = _timed_poses(robot_stream, "robot stream")
-    tc, Tc = _timed_poses(target_stream, "board stream")
+    tr, Tr = _timed_poses(robot_stream, "robot stream", robot_format)
+    tc, Tc = _timed_poses(target_stream, "board stream", target_format)
     ss = stations_from_streams(tr, Tr, tc, Tc, offset_s=offset_s, mode=mode)
     res = calibrate_handeye(list(ss.stations), setup=setup, method=method,
                             max_residual=max_residual or PLAUSIBLE_RESIDUAL)  # fmt: skip

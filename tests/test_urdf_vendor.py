@@ -126,7 +126,7 @@ def test_rounded_right_angles_snapped_and_proved(tmp_path: Path) -> None:
 @pytest.mark.parametrize("rpy", ["1.5708 0 0", "3.1416 0 1.5708", "-1.571 0 0"])
 def test_dh_of_rounded_files_and_fk(tmp_path: Path, rpy: str) -> None:
     urdf = serial_urdf(tmp_path / "aubo.urdf", 6, rpy=rpy)
-    code, out, err = run_cli("robot", "convert", str(urdf), str(tmp_path / "t.yaml"), "--to", "dh")
+    code, _, err = run_cli("robot", "convert", str(urdf), str(tmp_path / "t.yaml"), "--to", "dh")
     assert code == 0, err
     code, _out, err = run_cli("fk", "--robot", str(urdf), "--joints", "0,0.1,0.2,0,0,0")
     assert code == 0, err

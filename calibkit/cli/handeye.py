@@ -213,6 +213,12 @@ Examples:
               help="T_base_ee over time: a TUM file, or a pose CSV whose id is the time in s.")  # fmt: skip
 @click.option("--target-stream", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="T_cam_target over time (camera clock), the same formats.")  # fmt: skip
+@click.option(
+    "--robot-format",
+    metavar="FORMAT",
+    help="Format of --robot-stream when its name does not say (tum, csv, …; see calibkit convert --help).",
+)
+@click.option("--target-format", metavar="FORMAT", help="Format of --target-stream, likewise.")
 @click.option("--offset-s", default="auto", show_default=True, metavar="S|auto",
               help="t_robot = t_camera + S; auto: from the angular rates of the two streams.")  # fmt: skip
 @click.option("--mode", type=click.Choice(["still", "all"]), default="still", show_default=True,
@@ -226,7 +232,18 @@ Examples:
 @click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="Result YAML (kind: handeye).")  # fmt: skip
 @click.pass_obj
-def handeye_stream(obj, setup, robot_stream, target_stream, offset_s, mode, method, out) -> None:
+def handeye_stream(
+    obj,
+    setup,
+    robot_stream,
+    target_stream,
+    robot_format,
+    target_format,
+    offset_s,
+    mode,
+    method,
+    out,
+) -> None:
     """Hand-eye from time-stamped pose streams recorded while the robot moves: align the two
     clocks (from the angular rates), take the still segments (or every board pose) as
     stations, then solve as calibkit handeye does."""
@@ -244,7 +261,14 @@ def handeye_stream(obj, setup, robot_stream, target_stream, offset_s, mode, meth
         except ValueError:
             raise InputError(f"--offset-s: expected seconds or 'auto', got {offset_s!r}") from None
     run, ss = handeye_from_streams(
-        setup, robot_stream, target_stream, offset_s=off, mode=mode, method=method
+        setup,
+        robot_stream,
+        target_stream,
+        offset_s=off,
+        mode=mode,
+        method=method,
+        robot_format=robot_format,
+        target_format=target_format,
     )
     with plan.writing() as outs:
         write_handeye_result(outs.path(out), run.result, provenance=obj.provenance(run.inputs))
