@@ -321,3 +321,73 @@ def test_ids_file_names_poses_without_ids(tmp_path: Path) -> None:
         "convert", str(p), str(tmp_path / "o2.csv"), "--from", "kitti", "--ids", str(ids)
     )
     assert_one_line_error(code, err, "2 ids for 3 poses")
+
+
+def _opencv_stereo(p: Path, R: object, T: object) -> Path:
+    import cv2
+
+    fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 1280)
+    fs.write("image_height", 720)
+    for i in (1, 2):
+        fs.write(f"K{i}", np.array([[700.0, 0, 640], [0, 701, 360], [0, 0, 1]]))
+        fs.write(f"D{i}", np.array([[-0.1, 0.02, 0.001, -0.001, 0.003]]))
+    for key, v in (("R", R), ("T", T)):
+        fs.write(key, v if isinstance(v, str) else np.asarray(v, float))
+    fs.release()
+    return p
+
+
+def test_stereo_rotation_vector_read_by_rodrigues(tmp_path: Path) -> None:
+    """R saved as stereoCalibrate's 3x1 om: read through Rodrigues (issue 32 item 5)."""
+    import cv2
+
+    from calibkit.camera import load_stereo_pair
+
+    om = np.array([[0.01], [-0.02], [0.03]])
+    p = _opencv_stereo(tmp_path / "s.yml", om, [[-0.06], [0.001], [0.0]])
+    _, _, T = load_stereo_pair(p)
+    np.testing.assert_allclose(T[:3, :3], cv2.Rodrigues(om)[0], atol=1e-14)
+    np.testing.assert_allclose(T[:3, 3], [-0.06, 0.001, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("R", "T", "words"),
+    [
+        (np.eye(3), [[-0.06], [0.001]], "T has 2 number"),
+        (np.eye(3), "left of the right one", "T: 'left of"),
+        (np.ones((2, 2)), [[-0.06], [0], [0]], "R has 4 number"),
+        (np.eye(3), [[-60.0], [0.0], [0.0]], "looks like millimetres"),
+        (np.eye(3), [[0.0], [0.0], [0.0]], "at one place"),
+    ],
+)
+def test_bad_stereo_files_one_line(tmp_path: Path, R: object, T: object, words: str) -> None:
+    p = _opencv_stereo(tmp_path / "s.yml", R, T)
+    code, _, err = run_cli("convert", str(p), str(tmp_path / "o.yml"), "--to", "opencv-stereo")
+    assert_one_line_error(code, err, words)
+    assert not (tmp_path / "o.yml").exists()
+
+
+@pytest.mark.parametrize(
+    ("T", "words"),
+    [
+        (np.eye(4)[:3].tolist(), "shape (3, 4)"),
+        (0.06, "scalar"),
+        ("identity", "not a matrix of numbers"),
+        ([[1, 0, 0, 0.05], [0, 1, 0], [0, 0, 1, 0], [0, 0, 0, 1]], "not a matrix of numbers"),
+        ([[1, 0, 0, -50.0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], "millimetres"),
+    ],
+)
+def test_bad_camchain_extrinsic_one_line(tmp_path: Path, T: object, words: str) -> None:
+    cam = {
+        "camera_model": "pinhole",
+        "intrinsics": [700.0, 701.0, 640.0, 360.0],
+        "distortion_model": "radtan",
+        "distortion_coeffs": [-0.1, 0.02, 1e-3, -1e-3],
+        "resolution": [1280, 720],
+        "rostopic": "/cam0/image_raw",
+    }
+    src = tmp_path / "camchain.yaml"
+    src.write_text(yaml.safe_dump({"cam0": cam, "cam1": {**cam, "T_cn_cnm1": T}}))
+    code, _, err = run_cli("convert", str(src), str(tmp_path / "o.yml"), "--to", "opencv-stereo")
+    assert_one_line_error(code, err, words)

@@ -416,11 +416,61 @@ def _stereo_camera(
         raise InputError(f"{src}: {name} camera: {exc}") from None
     extra: dict[str, Any] = {}
     if "R" in doc and "T" in doc:
-        from calibkit.geometry import check_rotation, make_transform
-
-        R = check_rotation(np.asarray(doc["R"], float).reshape(3, 3), source=f"{src}: R")
-        extra["T_right_left"] = make_transform(R, np.asarray(doc["T"], float).ravel())
+        extra["T_right_left"] = stereo_extrinsic(doc["R"], doc["T"], src)
     return cam, extra
+
+
+#: A stereo baseline longer than this (m) is a file in millimetres read as metres.
+MAX_BASELINE_M = 10.0
+
+
+def _numbers(value: Any, what: str) -> np.ndarray:
+    """``value`` (a number, list or matrix from a file) as a float array; one line otherwise."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: {str(value)[:40]!r} is not a matrix of numbers") from None
+    if not np.isfinite(a).all():
+        raise InputError(f"{what}: holds NaN or infinite values")
+    return a
+
+
+def check_baseline(T_right_left: np.ndarray, what: str) -> np.ndarray:
+    """A stereo pair's ``T_right_left`` whose baseline is a length two cameras can be
+    apart: not 0, not beyond :data:`MAX_BASELINE_M` (millimetres read as metres)."""
+    b = float(np.linalg.norm(T_right_left[:3, 3]))
+    if b > MAX_BASELINE_M:
+        raise InputError(
+            f"{what}: a baseline of {b:.4g} m; stereo translations are in metres and no rig is "
+            f"{MAX_BASELINE_M:g} m wide (this looks like millimetres)"
+        )
+    if b < 1e-6:
+        raise InputError(
+            f"{what}: a baseline of {b * 1000:.3g} mm: the two cameras are at one place"
+        )
+    return T_right_left
+
+
+def stereo_extrinsic(R_raw: Any, T_raw: Any, src: str) -> np.ndarray:
+    """OpenCV's stereo ``R`` (3x3, or a 3x1 rotation vector as ``stereoCalibrate``'s om is
+    often saved) and ``T`` (3 numbers, metres) as ``T_right_left``, the baseline checked."""
+    from calibkit.geometry import check_rotation, make_transform, matrix_from_rotvec
+
+    R = _numbers(R_raw, f"{src}: R")
+    T = _numbers(T_raw, f"{src}: T")
+    if R.size == 9:
+        R = check_rotation(R.reshape(3, 3), source=f"{src}: R")
+    elif R.size == 3:
+        R = matrix_from_rotvec(R.ravel())
+    else:
+        raise InputError(
+            f"{src}: R has {R.size} number(s): a 3x3 rotation matrix or a 3x1 rotation vector"
+        )
+    if T.size != 3:
+        raise InputError(
+            f"{src}: T has {T.size} number(s); expected 3 (the left camera's origin in the right camera, m)"
+        )
+    return check_baseline(make_transform(R, T.ravel()), src)
 
 
 def _write_opencv(path: Path, camera: CameraModel, extra: dict[str, Any]) -> None:
@@ -471,8 +521,13 @@ def load_stereo_pair(
             raise InputError(
                 f"{p}: cam1 has no T_cn_cnm1 (the pose of cam0 in cam1): not a stereo chain"
             )
-        T = check_transform(np.asarray(T, float).reshape(4, 4), source=f"{p}: cam1 T_cn_cnm1")
-        return left, right, T
+        M = _numbers(T, f"{p}: cam1 T_cn_cnm1")
+        if M.shape != (4, 4):
+            raise InputError(
+                f"{p}: cam1 T_cn_cnm1 has shape {M.shape or 'scalar'}; Kalibr writes a 4x4 matrix"
+            )
+        T = check_transform(M, source=f"{p}: cam1 T_cn_cnm1")
+        return left, right, check_baseline(T, f"{p}: cam1 T_cn_cnm1")
     if name in ("opencv", "ros") and _looks_stereo(probe.text):
         doc = _read_filestorage(p)
         left, extra = _stereo_camera(doc, str(p), "left")
@@ -518,7 +573,9 @@ def save_stereo_opencv(
             f"the cameras differ in size ({left.width}x{left.height} and {right.width}x{right.height}); "
             "an OpenCV stereo file holds one image size"
         )
-    T = check_transform(np.asarray(T_right_left, float), source="T_right_left")
+    T = check_baseline(
+        check_transform(np.asarray(T_right_left, float), source="T_right_left"), "T_right_left"
+    )
     with atomic_path(dst) as tmp:
         fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE)
         try:
