@@ -93,6 +93,7 @@ def read_yolo_labels(path: str | os.PathLike[str], image_size: tuple[int, int]) 
             raise InputError(
                 f"{p}: line {lineno}: YOLO coordinates are normalised to [0, 1], got {line.strip()!r}"
             )
+        _check_confidence(conf, f"{p}: line {lineno}")
         out.append(
             Box(
                 (cx - bw / 2) * w,
@@ -104,6 +105,15 @@ def read_yolo_labels(path: str | os.PathLike[str], image_size: tuple[int, int]) 
             )
         )
     return out
+
+
+#: Largest |pixel coordinate| of a box: beyond, not an image this machine holds.
+MAX_BOX_PX = 1e6
+
+
+def _check_confidence(conf: float, where: str) -> None:
+    if not 0.0 <= conf <= 1.0:  # NaN fails too
+        raise InputError(f"{where}: confidence {conf} is not a probability in [0, 1]")
 
 
 def read_boxes_csv(path: str | os.PathLike[str]) -> dict[str, list[Box]]:
@@ -118,8 +128,22 @@ def read_boxes_csv(path: str | os.PathLike[str]) -> dict[str, list[Box]]:
             f"{t.source}: missing column(s) {', '.join(missing)}; found: {', '.join(t.header)}"
         )
     xy = t.floats(["x0", "y0", "x1", "y1"])
-    cls = t.floats(["class"]).astype(int).ravel()
+    far = np.flatnonzero(np.abs(xy).max(axis=1, initial=0) > MAX_BOX_PX)
+    if far.size:
+        raise InputError(
+            f"{t.source}: line {t.lines[far[0]]}: box corner beyond {MAX_BOX_PX:g} px; x0 y0 x1 y1 "
+            "are pixels"
+        )
+    cls_f = t.floats(["class"]).ravel()
+    frac = np.flatnonzero(cls_f != np.round(cls_f))
+    if frac.size:
+        raise InputError(
+            f"{t.source}: line {t.lines[frac[0]]}: class {cls_f[frac[0]]:g} is not a whole number"
+        )
+    cls = cls_f.astype(int)
     conf = t.floats(["conf"]).ravel() if "conf" in t.header else np.ones(len(xy))
+    for k, q in enumerate(conf):
+        _check_confidence(float(q), f"{t.source}: line {t.lines[k]}")
     out: dict[str, list[Box]] = {}
     for f, b, c, q in zip(t.column("frame"), xy, cls, conf, strict=True):
         out.setdefault(f, []).append(

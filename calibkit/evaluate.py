@@ -488,6 +488,19 @@ def sweep_dataset(
         )
     if not 1 <= len(grid) <= 2:
         raise InputError("--sweep: give one or two parameters")
+    import inspect
+
+    from calibkit.localize import ESTIMATORS
+
+    est = ESTIMATORS.get(estimator_name(method))
+    if est is not None:
+        takes = inspect.signature(est).parameters
+        unused = [n for n in grid if SWEEP_PARAMETERS[n][0] not in takes]
+        if unused:
+            raise InputError(
+                f"--sweep: {estimator_name(method)} does not use {unused[0]} (a flat sweep); "
+                f"it takes: {', '.join(n for n, (k, _) in SWEEP_PARAMETERS.items() if k in takes)}"
+            )
     names = list(grid)
     combos = list(itertools.product(*(grid[n] for n in names)))
     if len(combos) > 2500:

@@ -359,9 +359,9 @@ def csv_text(
     return text if breaks else text.replace("\r\n", lineterminator)
 
 
-def frame_csv(df: Any, path: Any = None, **kwargs: Any) -> str | None:
-    """``df.to_csv(path, **kwargs)`` (a pandas DataFrame) with every text cell and column
-    name through :func:`csv_cell`; returns the text when ``path`` is None."""
+def frame_csv(df: Any, **kwargs: Any) -> str:
+    """The CSV text of a pandas DataFrame (``df.to_csv(**kwargs)``) with every text cell
+    and column name through :func:`csv_cell`."""
     from pandas.api.types import is_bool_dtype, is_numeric_dtype
 
     safe = df.rename(columns=lambda c: csv_cell(str(c)))
@@ -377,7 +377,7 @@ def frame_csv(df: Any, path: Any = None, **kwargs: Any) -> str | None:
     ]
     if any("\r" in v or "\n" in v for v in texts):  # quoted only under \r\n (see csv_text)
         kwargs.setdefault("lineterminator", "\r\n")
-    return safe.to_csv(path, **kwargs)  # type: ignore[no-any-return]
+    return str(safe.to_csv(None, **kwargs))
 
 
 @dataclass(frozen=True)

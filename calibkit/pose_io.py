@@ -41,6 +41,7 @@ __all__ = [
     "detect_pose_format",
     "read_pose_file",
     "read_transform_file",
+    "read_tum_stream",
     "read_visp_pose_vector",
     "register_pose_format",
     "write_pose_file",
@@ -156,6 +157,44 @@ def _numeric_lines(path: Path) -> list[tuple[int, list[float]]]:
 
 
 def _read_tum(p: Path, part: str | None, unit: str | None) -> PoseTable:
+    """A TUM file as it is: time stamps must increase (``convert`` keeps the row order;
+    :func:`read_tum_stream` sorts a recording instead)."""
+    stamps, T, lines = _tum_rows(p, unit)
+    for k in np.flatnonzero(np.diff(stamps) <= 0):
+        what = "repeats" if stamps[k + 1] == stamps[k] else "goes back from"
+        raise InputError(
+            f"{p}: line {lines[k + 1]}: timestamp {stamps[k + 1]:.6f} {what} {stamps[k]:.6f} "
+            f"(line {lines[k]}); TUM timestamps must increase"
+        )
+    return PoseTable(T, tuple(f"{t:.6f}" for t in stamps), source=str(p))
+
+
+def read_tum_stream(p: Path, unit: str | None = None) -> PoseTable:
+    """A TUM recording as a stream: sorted by time (a warning when it was not), a repeated
+    stamp (the official TUM ground truth has one) keeping its first pose, with a count."""
+    stamps, T, _ = _tum_rows(p, unit)
+    order = np.argsort(stamps, kind="stable")
+    if np.any(np.diff(order) < 0):
+        warnings.warn(
+            f"{p}: timestamps not in increasing order; poses sorted by time",
+            CalibkitWarning,
+            stacklevel=2,
+        )
+    stamps, T = stamps[order], T[order]
+    keep = np.concatenate([[True], np.diff(stamps) > 0])
+    if not keep.all():
+        warnings.warn(
+            f"{p}: {int((~keep).sum())} pose(s) repeat an earlier time stamp; the first pose at "
+            "each time is kept",
+            CalibkitWarning,
+            stacklevel=2,
+        )
+        stamps, T = stamps[keep], T[keep]
+    return PoseTable(T, tuple(f"{t:.6f}" for t in stamps), source=str(p))
+
+
+def _tum_rows(p: Path, unit: str | None) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Time stamps (s, to the µs TUM prints), poses (n, 4, 4) and file lines of a TUM file."""
     from calibkit.geometry import QUAT_NORM_SILENT, check_quaternion_xyzw, transform_from_quat_xyzw
 
     rows = _numeric_lines(p)
@@ -186,26 +225,8 @@ def _read_tum(p: Path, part: str | None, unit: str | None) -> PoseTable:
     q = V[:, 4:] / np.linalg.norm(V[:, 4:], axis=1, keepdims=True)
     T = np.array([transform_from_quat_xyzw(qi, ti) for qi, ti in zip(q, V[:, 1:4], strict=True)])
     stamps = np.array([float(f"{t:.6f}") for t in V[:, 0]])  # seconds, µs resolution
-    order = np.argsort(stamps, kind="stable")
-    if np.any(np.diff(order) < 0):
-        warnings.warn(
-            f"{p}: timestamps not in increasing order; poses sorted by time",
-            CalibkitWarning,
-            stacklevel=2,
-        )
-    stamps, T = stamps[order], T[order]
-    keep = np.concatenate([[True], np.diff(stamps) > 0])
-    if not keep.all():
-        warnings.warn(
-            f"{p}: {int((~keep).sum())} pose(s) repeat an earlier time stamp; the first pose at "
-            "each time is kept",
-            CalibkitWarning,
-            stacklevel=2,
-        )
-        stamps, T = stamps[keep], T[keep]
     T[:, :3, 3] *= _unit_scale(unit, p)
-    ids = tuple(f"{t:.6f}" for t in stamps)
-    return PoseTable(T, ids, source=str(p))
+    return stamps, T, lines
 
 
 def _write_tum(p: Path, table: PoseTable, options: dict[str, Any]) -> None:

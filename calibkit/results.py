@@ -927,6 +927,16 @@ class ParameterSweep(Record):
     frame: str = "cam"
     truth: str = "centre"
 
+    def on_edge(self) -> list[str]:
+        """The swept parameters whose best value is the first or last of their grid (the
+        optimum may lie beyond it)."""
+        out = []
+        for name, v in self.best.items():
+            vals = sorted(set(float(x) for x in self.table[name]))
+            if len(vals) > 1 and v in (vals[0], vals[-1]):
+                out.append(name)
+        return out
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class LocalizationResult(Record):

@@ -46,6 +46,19 @@ MAX_RENDER_PIXELS = 150_000_000
 MAX_BOARD_SIDE = 200
 
 
+#: Keys a file may carry besides the spec: how it was made, and words for people.
+_META_KEYS = frozenset(
+    {"kind", "calibkit_version", "created_utc", "command", "inputs_sha256", "provenance",
+     "description", "comment", "notes", "source"}
+)  # fmt: skip
+#: Every key a target spec may have (an unknown one is a typo: ``id`` for ``marker_id``
+#: would silently render marker 0).
+SPEC_KEYS = _META_KEYS | {
+    "type", "name", "inner_corners", "squares", "markers", "square_size_m", "marker_size_m",
+    "marker_separation_m", "dictionary", "legacy_pattern", "first_id", "marker_id",
+}  # fmt: skip
+
+
 @dataclass(frozen=True)
 class TargetSpec:
     """A calibration target; see the module docstring for each type's fields."""
@@ -75,6 +88,28 @@ class TargetSpec:
             raise InputError(f"{source}: expected a mapping with kind: target")
         if d.get("kind", "target") != "target":
             raise InputError(f"{source}: is a calibkit '{d.get('kind')}' file, not a target spec")
+        unknown = [str(k) for k in d if k not in SPEC_KEYS]
+        if unknown:
+            import difflib
+
+            usual = {
+                "id": "marker_id",
+                "marker": "marker_id",
+                "dict": "dictionary",
+                "size": "square_size_m",
+            }
+            near = (
+                [usual[unknown[0]]]
+                if unknown[0] in usual
+                else difflib.get_close_matches(unknown[0], sorted(SPEC_KEYS - _META_KEYS), n=1)
+            )
+            hint = f" (did you mean {near[0]}?)" if near else ""
+            if f"{unknown[0]}_m" in SPEC_KEYS:
+                hint = f" ({unknown[0]!r} has no unit: name it {unknown[0]}_m)"
+            raise InputError(
+                f"{source}: unknown key {unknown[0]!r}{hint}; a target spec has "
+                f"{', '.join(sorted(SPEC_KEYS - _META_KEYS))}"
+            )
         t = d.get("type")
         if t not in TARGET_TYPES:
             raise InputError(

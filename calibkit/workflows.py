@@ -514,12 +514,13 @@ def _timed_poses(
     import numpy as np
 
     from calibkit.errors import CalibkitWarning
-    from calibkit.pose_io import read_pose_file
+    from calibkit.paths import input_file
+    from calibkit.pose_io import read_pose_file, read_tum_stream
 
     p = Path(path)
     if fmt is None and p.suffix.lower() in (".txt", ".tum"):
         fmt = "tum"
-    table = read_pose_file(p, fmt)
+    table = read_tum_stream(input_file(p, "TUM file")) if fmt == "tum" else read_pose_file(p, fmt)
     try:
         t = np.array([float(i) for i in (table.ids or ())])
     except ValueError:
@@ -530,9 +531,10 @@ def _timed_poses(
         raise InputError(f"{p}: {what}: no timestamps (a TUM file, or a pose CSV whose id is t_s)")
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
+        shown = (table.ids or ())[bad[0]]
         raise InputError(
-            f"{p}: {what}: pose {bad[0] + 1} has time {table.ids[bad[0]]!r}; times must be finite seconds"
-        )  # type: ignore[index]
+            f"{p}: {what}: pose {bad[0] + 1} has time {shown!r}; times must be finite seconds"
+        )
     order = np.argsort(t, kind="stable")
     t, T = t[order], np.asarray(table.T)[order]
     keep = np.concatenate([[True], np.diff(t) > 0])
@@ -906,6 +908,16 @@ def evaluate_from_files(
     return EvaluationRun(data, False, swept)
 
 
+#: The values each sweepable option may take: (lowest, highest, lowest included?).
+SWEEP_RANGES = {
+    "sigma_frac": (0.0, 10.0, False),
+    "kappa_mm": (0.0, 1e4, False),
+    "roi_shrink": (0.0, 1.0, False),
+    "radius_mm": (0.0, 1e4, False),
+    "min_valid_ratio": (0.0, 1.0, False),
+}
+
+
 def parse_sweep(spec: str) -> dict[str, list[float]]:
     """``sigma_frac=0.05:0.8:0.05,kappa_mm=5:50:5`` (start:stop:step, stop included, or
     one value) as ``{name: values}``; ``sigma`` and ``kappa`` are accepted for the first two."""
@@ -929,16 +941,30 @@ def parse_sweep(spec: str) -> dict[str, list[float]]:
             raise InputError(
                 f"--sweep: expected name=start:stop:step (or name=value), got {part!r}"
             )
+        if name in out:
+            raise InputError(f"--sweep names {name} twice")
         if len(nums) == 1:
-            out[name] = nums
-            continue
-        a, b, step = nums
-        if step <= 0 or b < a:
-            raise InputError(f"--sweep {part}: need start <= stop and step > 0")
-        k = math.floor((b - a) / step + 1e-9)
-        if k > 1000:
-            raise InputError(f"--sweep {part}: {k + 1} values; at most 1001 per parameter")
-        out[name] = [round(a + i * step, 12) for i in range(k + 1)]
+            values = nums
+        else:
+            a, b, step = nums
+            if step <= 0 or b < a:
+                raise InputError(f"--sweep {part}: need start <= stop and step > 0")
+            count = (b - a) / step
+            if not math.isfinite(count) or count > 1000:
+                raise InputError(
+                    f"--sweep {part}: more than 1001 values; at most 1001 per parameter"
+                )
+            k = math.floor(count + 1e-9)
+            values = [round(a + i * step, 12) for i in range(k + 1)]
+        if name in SWEEP_RANGES:
+            lo, hi, closed = SWEEP_RANGES[name]
+            off = [v for v in values if not ((v >= lo if closed else v > lo) and v <= hi)]
+            if off:
+                raise InputError(
+                    f"--sweep {part}: {name} = {off[0]:g} is outside its range "
+                    f"{'[' if closed else '('}{lo:g}, {hi:g}]"
+                )
+        out[name] = values
     if not out:
         raise InputError("--sweep: give at least one name=start:stop:step")
     return out
@@ -1110,6 +1136,20 @@ def calibrate_kinematics_from_files(
             f"{len(pairs)} stations have both joint values and a board pose; kinematic calibration needs "
             "at least 12 (30-50 recommended)"
         )
+    joint_ids = set(log.ids)
+    for what, lone in (
+        ("board pose(s) have no joint values", [i for i in tp.ids if i not in joint_ids]),
+        ("joint row(s) have no board pose", [i for i in log.ids if i not in where]),
+    ):
+        if lone:
+            import warnings
+
+            from calibkit.errors import CalibkitWarning
+
+            shown = ", ".join(lone[:5]) + (", …" if len(lone) > 5 else "")
+            warnings.warn(
+                f"{len(lone)} {what} and are left out (ids {shown})", CalibkitWarning, stacklevel=2
+            )
     Q = log.q[[a for a, _ in pairs]]
     N = np.asarray(tp.T)[[b for _, b in pairs]]
     ids = tuple(log.ids[a] for a, _ in pairs)

@@ -56,7 +56,7 @@ def test_tum_suffix_and_repeated_stamps(tmp_path: Path, streams) -> None:
     text[1] = text[1].replace(text[1].split()[0], text[1].split()[0] + "0")
     robot.write_text("\n".join(text) + "\n")
     board = _tum(tmp_path / "board.tum", tc, N)
-    code, out, err = _run(tmp_path, robot, board, "--offset-s", "0.08")
+    code, _out, err = _run(tmp_path, robot, board, "--offset-s", "0.08")
     assert code == 0, err
     assert "1 pose(s) repeat an earlier time stamp" in err
     assert (tmp_path / "he.yaml").exists()

@@ -318,6 +318,18 @@ def robot_convert(
     obj.info(f"wrote {table.name} ({table.convention}) to {dst}")
 
 
+def _param_list(spec: str) -> list[str]:
+    """``--params dtheta,dd``: the names, each once; an empty list is refused (it would
+    otherwise mean every parameter)."""
+    names = [p.strip() for p in spec.split(",") if p.strip()]
+    if not names:
+        raise InputError(f"--params {spec!r}: names no parameter; give e.g. dtheta,dd,da,dalpha")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"--params names {dup[0]} twice")
+    return names
+
+
 def _names(names: tuple[str, ...], most: int = 8) -> str:
     """Joint names for a line: all of a short chain, the ends of a long one."""
     if len(names) <= most:
@@ -466,7 +478,7 @@ def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, 
     robot = resolve_robot(name, base_frame, tip_frame)
     run = calibrate_kinematics_from_files(
         robot, joints_path, target_path, setup=setup, images=images, camera=camera_path, target=board_path,
-        params=[p.strip() for p in params.split(",") if p.strip()], folds=folds,
+        params=_param_list(params), folds=folds,
     )  # fmt: skip
     from calibkit.io import dump_yaml
 

@@ -328,10 +328,14 @@ def evaluate(
     obj.summary(error_report_lines(summary, run.by, out_dir, cross=run.stream))
     if run.sweep is not None:
         best = ", ".join(f"{k} = {v:g}" for k, v in run.sweep.best.items())
-        obj.summary(
-            [
-                f"sweep of {run.sweep.method}: lowest 3D RMSE {run.sweep.best_rmse_mm:.2f} mm at {best} ({out_dir}/sweep.md)"
-            ]
-        )
+        lines = [
+            f"sweep of {run.sweep.method}: lowest 3D RMSE {run.sweep.best_rmse_mm:.2f} mm at {best} ({out_dir}/sweep.md)"
+        ]
+        lines += [
+            f"  WARNING: {name} = {run.sweep.best[name]:g} is at the edge of the grid: the optimum may "
+            "lie beyond it; widen the range"
+            for name in run.sweep.on_edge()
+        ]
+        obj.summary(lines)
     if not summary.passed:
         raise click.exceptions.Exit(3)

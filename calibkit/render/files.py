@@ -180,12 +180,10 @@ def write_points_csv(path: str | os.PathLike[str], result: LocalizationResult) -
 
 def write_fused_csv(path: str | os.PathLike[str], result: FusionResult) -> None:
     """The fused stream, one row per input row (to 0.1 µm), written atomically."""
-    from calibkit.io import atomic_path, frame_csv
+    from calibkit.io import atomic_write, frame_csv
 
-    with atomic_path(path) as tmp:
-        frame_csv(
-            result.rows.round(7), tmp, index=False
-        )  # round() is much faster than float_format
+    with atomic_write(path, newline="") as fh:  # round() is much faster than float_format
+        fh.write(frame_csv(result.rows.round(7), index=False))
 
 
 def kinematic_file_document(
