@@ -44,6 +44,7 @@ __all__ = [
     "read_tum_stream",
     "read_visp_pose_vector",
     "register_pose_format",
+    "time_ordered",
     "write_pose_file",
 ]
 
@@ -173,24 +174,31 @@ def read_tum_stream(p: Path, unit: str | None = None) -> PoseTable:
     """A TUM recording as a stream: sorted by time (a warning when it was not), a repeated
     stamp (the official TUM ground truth has one) keeping its first pose, with a count."""
     stamps, T, _ = _tum_rows(p, unit)
-    order = np.argsort(stamps, kind="stable")
+    stamps, T = time_ordered(stamps, T, str(p))
+    return PoseTable(T, tuple(f"{t:.6f}" for t in stamps), source=str(p))
+
+
+def time_ordered(t: np.ndarray, T: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """A stream's times (s) and poses sorted by time (a warning when they were not) and
+    without repeated times (the first pose at each kept; a warning with the count)."""
+    order = np.argsort(t, kind="stable")
     if np.any(np.diff(order) < 0):
         warnings.warn(
-            f"{p}: timestamps not in increasing order; poses sorted by time",
+            f"{where}: timestamps not in increasing order; poses sorted by time",
             CalibkitWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
-    stamps, T = stamps[order], T[order]
-    keep = np.concatenate([[True], np.diff(stamps) > 0])
+    t, T = t[order], T[order]
+    keep = np.concatenate([[True], np.diff(t) > 0])
     if not keep.all():
         warnings.warn(
-            f"{p}: {int((~keep).sum())} pose(s) repeat an earlier time stamp; the first pose at "
-            "each time is kept",
+            f"{where}: {int((~keep).sum())} pose(s) repeat an earlier time stamp; the first pose "
+            "at each time is kept",
             CalibkitWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
-        stamps, T = stamps[keep], T[keep]
-    return PoseTable(T, tuple(f"{t:.6f}" for t in stamps), source=str(p))
+        t, T = t[keep], T[keep]
+    return t, T
 
 
 def _tum_rows(p: Path, unit: str | None) -> tuple[np.ndarray, np.ndarray, list[int]]:

@@ -509,13 +509,11 @@ def _timed_poses(
     ``.tum``) or a pose CSV whose ``id`` column holds the time in seconds (``fmt`` names
     the format). Times are numbers, compared as numbers: finite, sorted; a repeated time
     keeps its first pose (a warning says how many were dropped)."""
-    import warnings
 
     import numpy as np
 
-    from calibkit.errors import CalibkitWarning
     from calibkit.paths import input_file
-    from calibkit.pose_io import read_pose_file, read_tum_stream
+    from calibkit.pose_io import read_pose_file, read_tum_stream, time_ordered
 
     p = Path(path)
     if fmt is None and p.suffix.lower() in (".txt", ".tum"):
@@ -535,17 +533,7 @@ def _timed_poses(
         raise InputError(
             f"{p}: {what}: pose {bad[0] + 1} has time {shown!r}; times must be finite seconds"
         )
-    order = np.argsort(t, kind="stable")
-    t, T = t[order], np.asarray(table.T)[order]
-    keep = np.concatenate([[True], np.diff(t) > 0])
-    if not keep.all():
-        warnings.warn(
-            f"{p}: {what}: {int((~keep).sum())} pose(s) repeat an earlier time stamp; the first "
-            "pose at each time is kept",
-            CalibkitWarning,
-            stacklevel=2,
-        )
-        t, T = t[keep], T[keep]
+    t, T = time_ordered(t, np.asarray(table.T), f"{p}: {what}")
     if len(t) < MIN_STREAM_POSES:
         raise InputError(
             f"{p}: {what}: {len(t)} distinct time stamp(s); a stream needs at least {MIN_STREAM_POSES}"
