@@ -59,6 +59,32 @@ SPEC_KEYS = _META_KEYS | {
 }  # fmt: skip
 
 
+def _check_spec_keys(d: Mapping[str, Any], source: str) -> None:
+    """Every key of a spec is one calibkit knows (a typo would be silently ignored)."""
+    unknown = [str(k) for k in d if k not in SPEC_KEYS]
+    if unknown:
+        import difflib
+
+        usual = {
+            "id": "marker_id",
+            "marker": "marker_id",
+            "dict": "dictionary",
+            "size": "square_size_m",
+        }
+        near = (
+            [usual[unknown[0]]]
+            if unknown[0] in usual
+            else difflib.get_close_matches(unknown[0], sorted(SPEC_KEYS - _META_KEYS), n=1)
+        )
+        hint = f" (did you mean {near[0]}?)" if near else ""
+        if f"{unknown[0]}_m" in SPEC_KEYS:
+            hint = f" ({unknown[0]!r} has no unit: name it {unknown[0]}_m)"
+        raise InputError(
+            f"{source}: unknown key {unknown[0]!r}{hint}; a target spec has "
+            f"{', '.join(sorted(SPEC_KEYS - _META_KEYS))}"
+        )
+
+
 @dataclass(frozen=True)
 class TargetSpec:
     """A calibration target; see the module docstring for each type's fields."""
@@ -88,28 +114,7 @@ class TargetSpec:
             raise InputError(f"{source}: expected a mapping with kind: target")
         if d.get("kind", "target") != "target":
             raise InputError(f"{source}: is a calibkit '{d.get('kind')}' file, not a target spec")
-        unknown = [str(k) for k in d if k not in SPEC_KEYS]
-        if unknown:
-            import difflib
-
-            usual = {
-                "id": "marker_id",
-                "marker": "marker_id",
-                "dict": "dictionary",
-                "size": "square_size_m",
-            }
-            near = (
-                [usual[unknown[0]]]
-                if unknown[0] in usual
-                else difflib.get_close_matches(unknown[0], sorted(SPEC_KEYS - _META_KEYS), n=1)
-            )
-            hint = f" (did you mean {near[0]}?)" if near else ""
-            if f"{unknown[0]}_m" in SPEC_KEYS:
-                hint = f" ({unknown[0]!r} has no unit: name it {unknown[0]}_m)"
-            raise InputError(
-                f"{source}: unknown key {unknown[0]!r}{hint}; a target spec has "
-                f"{', '.join(sorted(SPEC_KEYS - _META_KEYS))}"
-            )
+        _check_spec_keys(d, source)
         t = d.get("type")
         if t not in TARGET_TYPES:
             raise InputError(
