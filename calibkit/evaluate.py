@@ -149,6 +149,15 @@ def read_error_table(
         values, scale, [c for c in tcols + pcols if _unit_of(c) is None], unit, str(p)
     )
     values *= scale
+    huge = np.flatnonzero(
+        np.isfinite(values).all(axis=1) & (np.abs(values).max(axis=1) > MAX_COORD_M)
+    )
+    if huge.size:
+        i = int(huge[0])
+        raise InputError(
+            f"{p}: row {i + 1} (line {line_of[i]}): a coordinate beyond {MAX_COORD_M:g} m; no "
+            "robot cell is that large (check the unit)"
+        )
     finite = np.isfinite(values).all(axis=1)
     excluded = [
         {"line": line_of[int(i)], "reason": "empty or NaN cell in a truth/prediction column"}
@@ -174,6 +183,11 @@ def read_error_table(
             + ")",
         )
     return ErrorData(df=df, source=str(p), excluded=tuple(excluded), notes=notes)
+
+
+#: Largest |coordinate| (m) of an error table: beyond, not a robot cell (and the squares
+#: of the errors overflow).
+MAX_COORD_M = 1e6
 
 
 #: Truth coordinates all within this many millimetres of the origin are not a robot cell

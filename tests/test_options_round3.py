@@ -155,3 +155,12 @@ def test_target_spec_unknown_keys(key: str, words: str, tmp_path: Path) -> None:
     code, _, err = run_cli("target", "render", str(spec), "-o", str(tmp_path / "b.png"))
     assert_one_line_error(code, err, words)
     assert not (tmp_path / "b.png").exists()
+
+
+def test_report_of_huge_values(tmp_path: Path) -> None:
+    src = tmp_path / "huge.csv"
+    rows = "".join(f"t{i},1e308,1e308,1e308,-1e308,-1e308,-1e308\n" for i in range(6))
+    src.write_text("target_id,true_x,true_y,true_z,pred_x,pred_y,pred_z\n" + rows)
+    code, _, err = run_cli("report", str(src), "-o", str(tmp_path / "r"))
+    assert_one_line_error(code, err, "beyond")
+    assert not (tmp_path / "r").exists()
