@@ -159,6 +159,14 @@ def read_error_table(
             "robot cell is that large (check the unit)"
         )
     finite = np.isfinite(values).all(axis=1)
+    if finite.any():
+        far = float(np.median(np.linalg.norm(values[finite, :3], axis=1)))
+        if far > MAX_CELL_M:
+            raise InputError(
+                f"{p}: read as metres, the truth points lie a median {far:.4g} m away, beyond any "
+                f"robot cell ({MAX_CELL_M:g} m): these look like millimetres (say --unit mm, or "
+                "name the columns true_x_mm, …)"
+            )
     excluded = [
         {"line": line_of[int(i)], "reason": "empty or NaN cell in a truth/prediction column"}
         for i in np.flatnonzero(~finite)
@@ -184,6 +192,9 @@ def read_error_table(
         )
     return ErrorData(df=df, source=str(p), excluded=tuple(excluded), notes=notes)
 
+
+#: Truth points a median further than this (m) are millimetres read as metres.
+MAX_CELL_M = 20.0
 
 #: Largest |coordinate| (m) of an error table: beyond, not a robot cell (and the squares
 #: of the errors overflow).
@@ -369,8 +380,15 @@ class _SceneRun:
                 raise InputError(f"{lay.root}/truth.csv: no base-frame truth (x_base_m …) for a base-frame evaluation")  # fmt: skip
 
         chain = _chain(lay, T_ee_cam, need_base_truth, T_base_cam)
+        depths = depth_files(lay / Layout.DEPTH)
+        lost = sorted(set(tt.column("frame")) - set(depths)) if "frame" in tt.header else []
+        if lost:
+            raise InputError(
+                f"{lay.root}: truth.csv names {len(lost)} frame(s) with no depth image in "
+                f"{Layout.DEPTH}/ (first: {lost[0]}); their objects would silently drop out"
+            )
         return cls(lay, cam, scale, _SceneTruth.read(tt, chain.frame_name), chain,
-                   read_true_boxes(lay.root), depth_files(lay / Layout.DEPTH))  # fmt: skip
+                   read_true_boxes(lay.root), depths)  # fmt: skip
 
     def frames(self, detector: str, progress: Any = None) -> Any:
         """Per frame: (name, depth m, detected boxes, true box ids, matched pairs, T_base_cam)."""

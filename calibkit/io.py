@@ -624,7 +624,15 @@ def read_poses_csv(
         cols, scale = _translation_columns(header, unit, src)
         t = table.floats(cols) * scale
         angles = table.floats([e[1] for e in euler_cols])
-        R = matrix_from_euler(angles, seqs.pop(), degrees=units.pop() == "deg")
+        in_deg = units.pop() == "deg"
+        big = np.argwhere(np.abs(angles) > 2 * np.pi + 1e-9) if not in_deg else np.empty((0, 2))
+        if len(big):
+            r, c = (int(v) for v in big[0])
+            raise InputError(
+                f"{src}: line {table.lines[r]}, {euler_cols[c][1]} = {angles[r, c]:g} rad is more "
+                "than a full turn: these look like degrees (name the columns …_deg)"
+            )
+        R = matrix_from_euler(angles, seqs.pop(), degrees=in_deg)
         T = make_transform(R, t)
     else:
         missing = [c for c in ("qx", "qy", "qz", "qw") if c not in header]

@@ -73,6 +73,13 @@ def describe_poses(path: Path, fmt: str | None = None) -> tuple[list[str], list[
     warns = []
     if len(table) > 1 and np.allclose(T, T[0], atol=1e-12):
         warns.append("all poses are identical")
+    from calibkit.errors import InputError
+    from calibkit.handeye import check_pose_scale
+
+    try:  # the unit check hand-eye makes: millimetres in metre columns, or the reverse
+        check_pose_scale(T, "the poses", str(path))
+    except InputError as exc:
+        warns.append(str(exc).removeprefix(f"{path}: "))
     return lines, warns
 
 
