@@ -13,7 +13,12 @@ from pathlib import Path
 
 import pytest
 from conftest import run_cli
-from hostile import cases_files, cases_metrology, cases_robot  # noqa: F401  (register cases)
+from hostile import (  # noqa: F401  (register cases)
+    cases_files,
+    cases_metrology,
+    cases_robot,
+    cases_round3,
+)
 from hostile.harness import (
     CASES,
     CLASSES,

@@ -66,6 +66,26 @@ def test_robot_calibrate_cli(tmp_path: Path) -> None:
     assert np.abs(cal.fk_many(Q) - u.fk_many(Q)).max() < 1e-12
     held = doc["calibration"]["heldout_board_position_rms_mm"]
     assert held["calibrated_table"] < 0.3 * held["nominal_table"]
+    # board poses without joint values are named, not dropped silently (issue 32 item 6)
+    lines = (d / "joints.csv").read_text().splitlines()
+    (tmp_path / "most.csv").write_text("\n".join(lines[:-4]) + "\n")
+    code, _, err = run_cli(
+        "robot",
+        "calibrate",
+        "ur5e",
+        "--joints",
+        str(tmp_path / "most.csv"),
+        "--target-poses",
+        str(d / "target_poses.csv"),
+        "--setup",
+        "eye-in-hand",
+        "--folds",
+        "0",
+        "-o",
+        str(tmp_path / "m.yaml"),
+    )
+    assert code == 0, err
+    assert "4 board pose(s) have no joint values and are left out" in err
     # too few stations: a clear error
     lines = (d / "joints.csv").read_text().splitlines()[:9]
     (tmp_path / "few.csv").write_text("\n".join(lines) + "\n")
