@@ -14,6 +14,10 @@ import numpy as np
 import pytest
 import yaml
 
+#: The five published pipelines end to end (about a minute together): behind the slow
+#: marker; .ci/run runs them after the default suite.
+pytestmark = pytest.mark.slow
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 

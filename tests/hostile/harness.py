@@ -55,6 +55,8 @@ class Case:
     after: Callable[[Path, str], None] | None = None
     #: run as a subprocess as an unprivileged user (permission cases; root may write anywhere)
     unprivileged: bool = False
+    #: CPU seconds the run may use (a budget, not a wall-clock limit: a loaded machine
+    #: slows a run down without making it use more CPU)
     timeout_s: int = 60
 
 
@@ -148,19 +150,20 @@ class _Timeout(Exception):
 
 
 def run_inprocess(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, str, str]:
-    """Run ``calibkit argv`` in this process (in ``cwd``), with a wall-clock alarm."""
+    """Run ``calibkit argv`` in this process (in ``cwd``) within a CPU-time budget of
+    ``timeout_s`` seconds (the process's CPU time, all threads: ITIMER_PROF)."""
     from calibkit.cli.main import main
 
     out, err = io.StringIO(), io.StringIO()
 
     def _alarm(signum: int, frame: object) -> None:
-        raise _Timeout(f"calibkit {' '.join(argv)} ran longer than {timeout_s} s")
+        raise _Timeout(f"calibkit {' '.join(argv)} used more than {timeout_s} s of CPU")
 
     import sys
     import tempfile
 
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.alarm(timeout_s)
+    old = signal.signal(signal.SIGPROF, _alarm)
+    signal.setitimer(signal.ITIMER_PROF, timeout_s)
     here = Path.cwd()
     native = tempfile.TemporaryFile()  # what C/C++ code writes to file descriptor 2
     sys.stderr.flush()
@@ -171,8 +174,8 @@ def run_inprocess(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, str,
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             code = main(list(argv))
     finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, old)
         os.dup2(saved, 2)
         os.close(saved)
         os.chdir(here)
@@ -210,7 +213,10 @@ def _drop_file_capabilities() -> None:
 
 def run_unprivileged(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, str, str]:
     """Run ``calibkit argv`` in a forked child in which file permissions hold (a root
-    process drops its override capabilities first: root may write into read-only folders)."""
+    process drops its override capabilities first: root may write into read-only folders).
+    The child's CPU time is limited to ``timeout_s`` s (RLIMIT_CPU); a child that is still
+    there after 20 times that in wall time is stuck without computing (a blocked read)."""
+    import resource
     import tempfile
     import time
 
@@ -220,6 +226,7 @@ def run_unprivileged(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, s
         if pid == 0:  # child
             code = 1
             try:
+                resource.setrlimit(resource.RLIMIT_CPU, (timeout_s, timeout_s + 1))
                 if os.geteuid() == 0:
                     _drop_file_capabilities()
                 with open(fo, "w") as o, open(fe, "w") as e:
@@ -244,7 +251,7 @@ def run_unprivileged(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, s
                 sys.stderr.flush()
             finally:
                 os._exit(code)
-        deadline = time.monotonic() + timeout_s
+        deadline = time.monotonic() + 20 * timeout_s
         while True:
             done, status = os.waitpid(pid, os.WNOHANG)
             if done:
@@ -254,7 +261,10 @@ def run_unprivileged(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, s
                 os.waitpid(pid, 0)
                 raise _Timeout(f"calibkit {' '.join(argv)} ran longer than {timeout_s} s")
             time.sleep(0.02)
-        return os.waitstatus_to_exitcode(status), fo.read_text(), fe.read_text()
+        code = os.waitstatus_to_exitcode(status)
+        if code == -signal.SIGXCPU:
+            raise _Timeout(f"calibkit {' '.join(argv)} used more than {timeout_s} s of CPU")
+        return code, fo.read_text(), fe.read_text()
 
 
 def check(c: Case, code: int, out: str, err: str) -> None:
