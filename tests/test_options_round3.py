@@ -164,3 +164,15 @@ def test_report_of_huge_values(tmp_path: Path) -> None:
     code, _, err = run_cli("report", str(src), "-o", str(tmp_path / "r"))
     assert_one_line_error(code, err, "beyond")
     assert not (tmp_path / "r").exists()
+
+
+def test_quiet_failed_verdict_still_prints(tmp_path: Path) -> None:
+    """Issue 25 item 4: `report … --max-rmse-mm … -q` exits 3 and says why."""
+    from conftest import REPO
+
+    src = REPO / "tests" / "data" / "published_20_targets.csv"
+    code, out, err = run_cli(
+        "-q", "report", str(src), "-o", str(tmp_path / "r"), "--max-rmse-mm", "x=1"
+    )
+    assert code == 3 and not out
+    assert "verdict: FAIL" in err and "FAIL all x rmse" in err

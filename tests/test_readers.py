@@ -293,7 +293,9 @@ def test_visp_models(tmp_path: Path) -> None:
     fe = CameraModel(
         K=K, dist=np.array([-0.03, -0.02, 0.005, 0.0006]), model="fisheye", width=640, height=480
     )
-    p.write_text(camera_to_visp_xml(fe))
+    with pytest.warns(Warning, match="ViSP >= 3.6"):  # ViSP 3.5 (Debian 12) cannot read it
+        p.write_text(camera_to_visp_xml(fe))
+    assert "needs ViSP >= 3.6" in p.read_text()
     assert [m.findtext("type") for m in ET.parse(p).getroot().iter("model")] == [
         "ProjWithKannalaBrandtDistortion"
     ]

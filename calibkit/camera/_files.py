@@ -946,7 +946,20 @@ def camera_to_visp_xml(cam: CameraModel) -> str:
         k = "".join(
             f"      <k{i + 1}>{float(v)!r}</k{i + 1}>\n" for i, v in enumerate(cam.dist[:4])
         )
-        body = model(_VISP_KB, k + "      <k5>0.0</k5>\n")
+        body = (
+            f"    <!-- {_VISP_KB} needs ViSP >= 3.6: ViSP 3.5 and older (Debian 12) cannot "
+            "parse this camera -->\n" + model(_VISP_KB, k + "      <k5>0.0</k5>\n")
+        )
+        import warnings
+
+        from calibkit.errors import CalibkitWarning
+
+        warnings.warn(
+            f"a fisheye camera in ViSP XML is {_VISP_KB}, which needs ViSP >= 3.6 "
+            "(ViSP 3.5 and older, as Debian 12 ships, cannot read it)",
+            CalibkitWarning,
+            stacklevel=2,
+        )
     elif cam.model != "plumb_bob" or np.any(np.abs(cam.dist[1:]) > 0):
         raise InputError(
             f"ViSP's perspectiveProjWithDistortion has one radial term (kud = k1); this {cam.model} camera has "

@@ -164,16 +164,17 @@ class State:
 
     def summary(self, lines: Sequence[str]) -> None:
         """The summary of a command that writes files: on stdout (on stderr when an output
-        goes to standard output, ``-o -``); with ``--quiet`` only its warnings, on stderr
-        (the files are the result, the summary is chatter)."""
+        goes to standard output, ``-o -``); with ``--quiet`` only its warnings and failed
+        checks (``FAIL …``, ``verdict: FAIL``), on stderr (the files are the result, the
+        summary is chatter; an exit code 3 is never silent)."""
         from calibkit.paths import writes_stdout
 
         to_err = writes_stdout()
         for line in lines:
             if not self.quiet:
                 click.echo(line, err=to_err)
-            elif "WARNING" in line:
-                click.echo(line.strip(), err=True)
+            elif "WARNING" in line or line.lstrip().startswith(("FAIL", "verdict: FAIL")):
+                click.echo(line.strip(), err=True)  # a failed check always says why
 
     def info(self, text: str) -> None:
         """Chatter on stderr, hidden by ``--quiet``."""
