@@ -498,6 +498,10 @@ def est_sphere(
             and z_surf - 0.5 * r <= c[2] <= z_surf + 2.5 * r
         ):
             continue
+        # A sphere's centre is one radius from every point of its surface: a centre beyond
+        # 1.5 radii of the surface it was fitted to (a box face, a wall) is no sphere's.
+        if float(np.median(np.linalg.norm(P - c, axis=1))) > 1.5 * max(radius_m, r):
+            continue
         # Score: how sphere-like the surface is (residual σ, radius against the prior), and
         # how much of the box it spans (the detector drew the box around the object's
         # visible part; a leaf or a neighbour's occluder reaching into the box covers a
@@ -535,6 +539,13 @@ def est_sphere(
             ratio,
             "centre",
         )
+    idx = np.flatnonzero(finite_grid)
+    stride = max(1, len(idx) // (4 * GROW_MAX_POINTS))  # an even sample of the box is enough
+    idx = idx[::stride]
+    P_all = np.empty((len(idx), 3))
+    P_all[:, :2] = grid[idx] * z[idx, None]
+    P_all[:, 2] = z[idx]
+    c, r, noise, n_pts = _grow_sphere(P_all, c, r, noise, n_pts, radius_m, s_r, stride=stride)
     return Estimate(
         c,
         "ok",
@@ -629,6 +640,42 @@ def _fit_spheres(
             ci = med[i] + ri * ray[i]
         out.append((ci, ri, float(noise[i])))
     return out
+
+
+#: Points a sphere is refined on (an even subsample of its inliers): the limb pins the
+#: radius with a few hundred; more only costs time.
+GROW_MAX_POINTS = 400
+
+
+def _grow_sphere(
+    P: np.ndarray,
+    c: np.ndarray,
+    r: float,
+    noise: float,
+    n_pts: int,
+    radius_m: float,
+    s_r: float,
+    *,
+    rounds: int = 1,
+    stride: int = 1,
+) -> tuple[np.ndarray, float, float, int]:
+    """Refit a chosen sphere on every point of the box it explains (within 3 σ, at least
+    1.5 mm). The surface split cuts an unoccluded fruit's limb (its depth is steep) off its
+    cap, and a cap alone leaves the radius — hence the centre's depth — to the prior: 1 box
+    in 15 came out 13 mm deep. The limb's pixels pin it. The refit is kept when it stays a
+    sphere of the expected size; occluders and background are not inliers of the fruit.
+    ``P`` is every ``stride``-th point of the box; ``n_pts`` counts the chosen surface's."""
+    for _ in range(rounds):
+        res = np.abs(np.linalg.norm(P - c, axis=1) - r)
+        inl = np.flatnonzero(res < max(3.0 * noise, 0.0015))
+        if len(inl) * stride <= n_pts or len(inl) < 30:
+            break
+        sel = inl[:: max(1, len(inl) // GROW_MAX_POINTS)]
+        fit = _fit_spheres([P[sel]], radius_m, s_r)[0]
+        if fit is None or not 0.6 * radius_m <= fit[1] <= 1.6 * radius_m:
+            break
+        c, r, noise, n_pts = fit[0], fit[1], fit[2], len(inl) * stride
+    return c, r, noise, n_pts
 
 
 def _fit_one(P: np.ndarray, radius_m: float, s_r: float) -> tuple[np.ndarray, float, float] | None:

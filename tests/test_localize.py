@@ -570,3 +570,61 @@ def test_weighted_centroid_matches_the_published_formula():
         assert abs(e.spread_m - spread) < 1e-5
         n += 1
     assert n >= 10
+
+
+def _ray_cast_sphere(rng, cam, R: float, c: np.ndarray):
+    """An unoccluded sphere in front of a far wall, rendered by exact ray casting (not
+    calibkit's renderer), depth noise 1.2 mm·(z / 0.5 m)², 3 % random holes; the box is the
+    silhouette's pixel bounds."""
+    u, v = np.meshgrid(np.arange(cam.width), np.arange(cam.height))
+    d = np.stack([(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, np.ones(u.shape)], -1)
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    b = d @ c
+    disc = b * b - (c @ c - R * R)
+    hit = disc > 0
+    z = np.where(hit, (b - np.sqrt(np.maximum(disc, 0))) * d[..., 2], 1.5 + 0.2 * rng.random())
+    z = z + rng.normal(0, 1, z.shape) * 1.2e-3 * (z / 0.5) ** 2
+    z[rng.random(z.shape) < 0.03] = np.nan
+    ys, xs = np.nonzero(hit)
+    return z.astype(np.float32), np.array([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1], float)
+
+
+def test_sphere_on_unoccluded_fruit_as_good_as_a_plain_fit() -> None:
+    """Issue 25 item 4: on unoccluded 35 mm-radius spheres at 0.3-0.7 m the sphere
+    estimator was > 4 mm off on 1 box in 6 (13 mm along z: the surface split cut the limb
+    off the cap, and the cap left the radius to the prior). Worst error <= 2 mm over 120
+    random boxes (a robust fit of all the sphere's pixels gets < 1 mm)."""
+    from calibkit.camera import CameraModel
+    from calibkit.localize import est_sphere
+
+    rng = np.random.default_rng(2025)
+    K = np.array([[615.0, 0, 320], [0, 615.0, 240], [0, 0, 1]])
+    cam = CameraModel(K=K, dist=np.zeros(5), model="plumb_bob", width=640, height=480)
+    errs = []
+    for _ in range(120):
+        zc = rng.uniform(0.3, 0.7)
+        u0, v0 = rng.uniform(120, 520), rng.uniform(100, 380)
+        c = np.array([(u0 - cam.cx) / cam.fx * zc, (v0 - cam.cy) / cam.fy * zc, zc])
+        depth, box = _ray_cast_sphere(rng, cam, 0.035, c)
+        e = est_sphere(cam, depth, box, radius_m=0.035)
+        assert e.status == "ok", e.reason
+        errs.append(1000 * np.linalg.norm(e.p_cam - c))
+    assert max(errs) <= 2.0, sorted(errs)[-5:]
+    assert np.median(errs) < 0.5
+
+
+def test_sphere_centre_far_from_its_surface_refused() -> None:
+    """A flat face fitted with a large prior must not give an 'ok' centre several radii
+    behind it (issue 25 item 4: a cube, 578 mm behind its face at a 150 mm prior)."""
+    from calibkit.camera import CameraModel
+    from calibkit.localize import est_sphere
+
+    K = np.array([[615.0, 0, 320], [0, 615.0, 240], [0, 0, 1]])
+    cam = CameraModel(K=K, dist=np.zeros(5), model="plumb_bob", width=640, height=480)
+    rng = np.random.default_rng(4)
+    depth = np.full((480, 640), 1.8, np.float32)
+    depth[180:300, 260:380] = 0.5  # a flat face 0.5 m away in front of a wall
+    depth += rng.normal(0, 5e-4, depth.shape).astype(np.float32)
+    e = est_sphere(cam, depth, np.array([260.0, 180.0, 380.0, 300.0]), radius_m=0.15)
+    if e.status == "ok":
+        assert abs(e.p_cam[2] - 0.5) <= 1.5 * max(0.15, e.extra["radius_m"])
