@@ -95,6 +95,18 @@ def _box_window(depth: np.ndarray, box: npt.ArrayLike) -> tuple[int, int, int, i
     )
 
 
+def box_centre(box: npt.ArrayLike) -> np.ndarray:
+    """The centre of boxes ``(..., 4)`` = x0, y0, x1, y1 in pixel coordinates (u, v).
+
+    Boxes are in *edge* coordinates, as detectors write them (YOLO's cx·W, an xyxy box):
+    the image spans [0, W] × [0, H] and pixel (u, v) covers [u, u + 1] × [v, v + 1], so a
+    box holds the pixels floor(x0) … ceil(x1) − 1. calibkit's pixel coordinates put the
+    centre of the top-left pixel at (0, 0): the box's centre is its edge midpoint − 0.5
+    (a box over pixels 10 … 19 is centred on 14.5, not 15)."""
+    b = np.asarray(box, float)
+    return 0.5 * (b[..., :2] + b[..., 2:]) - 0.5
+
+
 def _box_pixels(
     depth: np.ndarray, box: npt.ArrayLike
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int, int, int]]:
@@ -111,8 +123,7 @@ def _reject(reason: str, ratio: float, truth: str) -> Estimate:
 def est_center(camera: CameraModel, depth: np.ndarray, box: npt.ArrayLike, **_: Any) -> Estimate:
     _, _, d, _ = _box_pixels(depth, box)
     ratio = float(np.mean(np.isfinite(d)))
-    b = np.asarray(box, float)
-    uc, vc = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
+    uc, vc = box_centre(box)
     z = depth[
         int(np.clip(round(vc), 0, depth.shape[0] - 1)),
         int(np.clip(round(uc), 0, depth.shape[1] - 1)),
@@ -135,7 +146,7 @@ def _median_in(
             truth,
         )
     z = float(np.median(d[ok]))
-    uc, vc = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
+    uc, vc = box_centre(box)
     mad = float(np.median(np.abs(d[ok] - z)))
     return Estimate(camera.unproject([uc, vc], z), "ok", ratio, truth, spread_m=1.4826 * mad)
 
@@ -294,7 +305,7 @@ def _wc_group(
     dbar = dz.sum(axis=(1, 2), dtype=np.float64) / np.maximum(n_ok, 1)
     if median:
         dbar = np.array([float(np.median(D[j][ok[j]])) if n_ok[j] else 0.0 for j in range(len(b))])
-    uc, vc = 0.5 * (b[:, 0] + b[:, 2]), 0.5 * (b[:, 1] + b[:, 3])
+    uc, vc = box_centre(b).T
     sigma = sigma_frac * (b[:, 2] - b[:, 0])
     wu = np.exp(-((cols - uc[:, None]) ** 2) / (2 * sigma[:, None] ** 2)).astype(f32)
     wv = np.exp(-((rows - vc[:, None]) ** 2) / (2 * sigma[:, None] ** 2)).astype(f32)

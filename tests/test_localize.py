@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -557,7 +559,8 @@ def test_weighted_centroid_matches_the_published_formula():
         zbar = d[ok].mean()
         uu, vv = np.meshgrid(np.arange(x0, x1), np.arange(y0, y1))
         s = 0.25 * (box[2] - box[0])
-        ucen, vcen = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
+        # the box is in edge coordinates; its centre pixel is the midpoint - 0.5
+        ucen, vcen = 0.5 * (box[0] + box[2]) - 0.5, 0.5 * (box[1] + box[3]) - 0.5
         w = np.exp(-((uu - ucen) ** 2 + (vv - vcen) ** 2) / (2 * s * s)) * np.exp(
             -np.abs(d - zbar) / 0.025
         )
@@ -628,3 +631,31 @@ def test_sphere_centre_far_from_its_surface_refused() -> None:
     e = est_sphere(cam, depth, np.array([260.0, 180.0, 380.0, 300.0]), radius_m=0.15)
     if e.status == "ok":
         assert abs(e.p_cam[2] - 0.5) <= 1.5 * max(0.15, e.extra["radius_m"])
+
+
+@pytest.mark.parametrize("method", ["center", "median", "roi_median", "weighted_centroid"])
+def test_box_centre_convention_half_pixel(method: str, tmp_path: Path) -> None:
+    """Issue 25 item 4: a YOLO label's cx·W is in edge coordinates (the image spans
+    [0, W]); calibkit's pixels have the top-left pixel's centre at (0, 0). A flat disc
+    centred on pixel (200, 150) must be located on that pixel's ray, not half a pixel
+    right and down (+0.4 mm at 0.5 m)."""
+    from calibkit.camera import CameraModel
+    from calibkit.detectors import read_yolo_labels
+    from calibkit.localize import ESTIMATORS
+
+    W, H, z = 640, 480, 0.5
+    K = np.array([[600.0, 0, 319.5], [0, 600.0, 239.5], [0, 0, 1]])
+    cam = CameraModel(K=K, dist=np.zeros(5), model="plumb_bob", width=W, height=H)
+    v, u = np.mgrid[0:H, 0:W]
+    disc = (u - 200) ** 2 + (v - 150) ** 2 <= 20**2
+    depth = np.where(disc, z, np.nan).astype(np.float32)
+    # the disc's pixels are 180 … 220, 130 … 170: edges [180, 221) x [130, 171)
+    x0, x1, y0, y1 = 180, 221, 130, 171
+    label = tmp_path / "f.txt"
+    label.write_text(
+        f"0 {(x0 + x1) / 2 / W:.9f} {(y0 + y1) / 2 / H:.9f} {(x1 - x0) / W:.9f} {(y1 - y0) / H:.9f}\n"
+    )
+    (box,) = read_yolo_labels(label, (W, H))
+    e = ESTIMATORS[method](cam, depth, box.as_array())
+    expect = cam.unproject([200.0, 150.0], z)
+    np.testing.assert_allclose(e.p_cam, expect, atol=2e-7)

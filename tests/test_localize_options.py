@@ -20,7 +20,7 @@ def _reference(
 ) -> np.ndarray:
     """The published formula, pixel by pixel: w = exp(−r²/2σ²) exp(−|d − d̄|/κ)."""
     x0, y0, x1, y1 = (int(v) for v in box)
-    uc, vc = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+    uc, vc = (box[0] + box[2]) / 2 - 0.5, (box[1] + box[3]) / 2 - 0.5  # edge coordinates
     valid = [
         (u, v, depth[v, u])
         for v in range(y0, y1)

@@ -139,8 +139,8 @@ def points_csv(result: LocalizationResult) -> str:
             else [
                 f"{b[2] - b[0]:.1f}",
                 f"{b[3] - b[1]:.1f}",
-                f"{(b[0] + b[2]) / 2:.1f}",
-                f"{(b[1] + b[3]) / 2:.1f}",
+                f"{(b[0] + b[2]) / 2 - 0.5:.1f}",  # pixel coordinates (see box_centre)
+                f"{(b[1] + b[3]) / 2 - 0.5:.1f}",
             ]
         )
         row = [r.frame, r.box, r.cls, f"{r.confidence:.3f}", *size, *cells(r.p_cam)]
