@@ -289,6 +289,52 @@ def _frame_boxes(lay: Layout, frame: str, detector: str, cam: Any) -> list[Any]:
     return read_yolo_labels(lay.labels(frame), cam.size)
 
 
+#: A given hand-eye result this far from the dataset's own true mount is another rig's
+#: (refused); beyond the lower pair it is a poor calibration (a warning).
+MOUNT_REFUSE = (0.1, 10.0)  # m, deg
+MOUNT_WARN = (0.01, 1.0)
+
+
+def _check_against_true_mount(
+    lay: Layout, T_ee_cam: np.ndarray | None, T_base_cam: np.ndarray | None
+) -> None:
+    """When the dataset holds its true mount (``handeye_truth.yaml``), a hand-eye result
+    given for it must be of the same setup and near it: a result of another rig would put
+    every point hundreds of mm off, and the report would blame the localisation."""
+    given = T_ee_cam if T_ee_cam is not None else T_base_cam
+    path = lay / Layout.HANDEYE_TRUTH
+    if given is None or not path.is_file():
+        return
+    import warnings
+
+    from calibkit.errors import CalibkitWarning
+    from calibkit.geometry import transform_distance
+    from calibkit.io import read_yaml
+
+    doc = read_yaml(path)
+    key = "T_ee_cam" if T_ee_cam is not None else "T_base_cam"
+    if not isinstance(doc, dict) or key not in doc:
+        other = "T_base_cam (eye-to-hand)" if key == "T_ee_cam" else "T_ee_cam (eye-in-hand)"
+        raise InputError(
+            f"{lay.root}: the dataset's camera is mounted {other} but the hand-eye result gives "
+            f"{key}: it is a result of another setup"
+        )
+    true = np.asarray(doc[key]["matrix"], float)
+    dmm, ddeg = (float(np.asarray(v).ravel()[0]) for v in transform_distance(true, given))
+    what = f"the hand-eye result is {dmm:.1f} mm / {ddeg:.2f}° from the dataset's true mount ({path.name})"
+    if dmm > 1000 * MOUNT_REFUSE[0] or ddeg > MOUNT_REFUSE[1]:
+        raise InputError(
+            f"{lay.root}: {what}: a result of another rig; give this rig's calibration "
+            "(or leave --handeye out to evaluate in the camera frame)"
+        )
+    if dmm > 1000 * MOUNT_WARN[0] or ddeg > MOUNT_WARN[1]:
+        warnings.warn(
+            f"{lay.root}: {what}; the errors below include that calibration error",
+            CalibkitWarning,
+            stacklevel=3,
+        )
+
+
 def _chain(
     lay: Layout,
     T_ee_cam: np.ndarray | None,
@@ -299,6 +345,7 @@ def _chain(
     through the fixed ``T_base_cam`` (eye-to-hand), or the camera frame without either."""
     from calibkit.io import read_poses_csv
 
+    _check_against_true_mount(lay, T_ee_cam, T_base_cam)
     if T_base_cam is not None:
         if T_ee_cam is not None:
             raise InputError(

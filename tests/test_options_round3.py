@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import assert_one_line_error, run_cli
 
@@ -176,3 +177,42 @@ def test_quiet_failed_verdict_still_prints(tmp_path: Path) -> None:
     )
     assert code == 3 and not out
     assert "verdict: FAIL" in err and "FAIL all x rmse" in err
+
+
+def test_evaluate_handeye_of_another_rig_refused(tmp_path: Path) -> None:
+    """Issue 25 item 4: a hand-eye file that is not the dataset's mount gave 385 mm RMSE,
+    exit 0; the dataset holds its true mount, so the two are compared."""
+    import yaml
+
+    from calibkit.geometry import make_transform, matrix_from_rotvec
+
+    scene = tmp_path / "eh"
+    assert (
+        run_cli("-q", "synth", "scene", "--out", str(scene), "--eye-in-hand", "--frames", "2")[0]
+        == 0
+    )
+    truth = yaml.safe_load((scene / "handeye_truth.yaml").read_text())
+    T = np.asarray(truth["T_ee_cam"]["matrix"])
+
+    def result(dT: np.ndarray, name: str, key: str = "T_ee_cam") -> Path:
+        doc = {**truth, key: {"matrix": (T @ dT).tolist()}}
+        if key != "T_ee_cam":
+            doc.pop("T_ee_cam")
+            doc["setup"] = "eye-to-hand"
+        p = tmp_path / name
+        p.write_text(yaml.safe_dump(doc))
+        return p
+
+    far = result(make_transform(matrix_from_rotvec([0, 0, 0.5]), [0.2, 0, 0]), "far.yaml")
+    code, _, err = run_cli("evaluate", str(scene), "--handeye", str(far), "-o", str(tmp_path / "a"))
+    assert_one_line_error(code, err, "another rig")
+    near = result(make_transform(matrix_from_rotvec([0, 0, 0.03]), [0.02, 0, 0]), "near.yaml")
+    code, _, err = run_cli(
+        "evaluate", str(scene), "--handeye", str(near), "-o", str(tmp_path / "b")
+    )
+    assert code == 0 and "from the dataset's true mount" in err, err
+    exact = result(np.eye(4), "exact.yaml")
+    code, _, err = run_cli(
+        "evaluate", str(scene), "--handeye", str(exact), "-o", str(tmp_path / "c")
+    )
+    assert code == 0 and "true mount" not in err, err
