@@ -1048,10 +1048,9 @@ def calibrate_handeye(
         check_plausible(setup, stations, (rms_mm, rms_deg), max_residual, matched_by=matched_by)
     warnings = list(diag.warnings)
     if excluded:
-        warnings.append(
-            f"{len(excluded)} station(s) excluded as inconsistent: "
-            + ", ".join(e.id for e in excluded)
-        )
+        ids = [e.id for e in excluded]
+        shown = ", ".join(ids[:8]) + (f", … ({len(ids) - 8} more)" if len(ids) > 8 else "")
+        warnings.append(f"{len(excluded)} station(s) excluded as inconsistent: {shown}")
     xn, zn = handeye_frame_names(setup)
     return HandEyeResult(
         setup=setup,

@@ -22,7 +22,14 @@ import numpy as np
 
 from calibkit.errors import DegenerateError, InputError
 
-__all__ = ["StreamStations", "estimate_stream_offset", "stations_from_streams"]
+__all__ = [
+    "StreamStations",
+    "StreamUncertainty",
+    "estimate_stream_offset",
+    "offset_sigma",
+    "stations_from_streams",
+    "stream_uncertainty",
+]
 
 
 @dataclass(frozen=True)
@@ -37,6 +44,8 @@ class StreamStations:
     correlation: float
     spans_s: tuple[tuple[float, float], ...]
     mode: str
+    #: the σ that survive correlated errors, once computed (:func:`stream_uncertainty`)
+    uncertainty: StreamUncertainty | None = None
 
 
 def _rates(t: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -186,3 +195,255 @@ def stations_from_streams(
             )
         )
     return StreamStations(tuple(stations), off, estimated, corr, tuple(spans), mode)
+
+
+# --------------------------------------------------------------------------- uncertainty
+
+
+@dataclass(frozen=True)
+class StreamUncertainty:
+    """What a stream's errors correlated in time (SLAM or tracker drift) and its clock do
+    to the hand-eye 1σ (:func:`stream_uncertainty`).
+
+    The board-pose error is modelled as white noise plus a random walk in time, both
+    fitted to the stations' residuals by their variogram (half the mean squared difference
+    of two stations' residuals against the time between them: σ_w² + q² Δt / 2); the σ of
+    the camera transform is the spread of the solutions on ``simulations`` streams drawn
+    from that model around the solution (a parametric bootstrap: the per-station
+    covariance and leave-one-out treat drift as independent errors and miss it). The
+    clock offset's σ (s; a jackknife over time blocks of the board stream; None when the
+    offset was given) is propagated by rebuilding the stations at offset + σ."""
+
+    offset_sigma_s: float | None
+    walk_translation_mm_per_sqrt_s: float
+    walk_rotation_deg_per_sqrt_s: float
+    white_translation_mm: float
+    white_rotation_deg: float
+    simulations: int
+    drift_translation_mm: tuple[float, float, float]
+    drift_rotation_deg: tuple[float, float, float]
+    offset_translation_mm: tuple[float, float, float]
+    offset_rotation_deg: tuple[float, float, float]
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "clock_offset_sigma_s": self.offset_sigma_s,
+            "error_model": {
+                "random_walk_translation_mm_per_sqrt_s": self.walk_translation_mm_per_sqrt_s,
+                "random_walk_rotation_deg_per_sqrt_s": self.walk_rotation_deg_per_sqrt_s,
+                "white_translation_mm": self.white_translation_mm,
+                "white_rotation_deg": self.white_rotation_deg,
+            },
+            "simulations": self.simulations,
+            "drift_1sigma_translation_mm": list(self.drift_translation_mm),
+            "drift_1sigma_rotation_deg": list(self.drift_rotation_deg),
+            "clock_offset_effect_translation_mm": list(self.offset_translation_mm),
+            "clock_offset_effect_rotation_deg": list(self.offset_rotation_deg),
+        }
+
+
+def _pose_delta(T0: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(translation difference mm along the parent axes, rotation deg about T0's axes)."""
+    from calibkit.geometry import rotvec_from_matrix
+
+    dt = 1000.0 * (T[:3, 3] - T0[:3, 3])
+    dr = np.degrees(rotvec_from_matrix(T0[:3, :3].T @ T[:3, :3]))
+    return np.concatenate([dt, dr])
+
+
+def _jackknife_sigma(deltas: np.ndarray) -> np.ndarray:
+    k = len(deltas)
+    return np.sqrt((k - 1) / k * ((deltas - deltas.mean(axis=0)) ** 2).sum(axis=0))
+
+
+def offset_sigma(
+    t_robot: np.ndarray,
+    T_robot: np.ndarray,
+    t_cam: np.ndarray,
+    T_cam: np.ndarray,
+    *,
+    blocks: int = 8,
+) -> float:
+    """σ (s) of :func:`estimate_stream_offset`: a jackknife over ``blocks`` contiguous time
+    blocks of the board stream (robust to errors correlated in time)."""
+    edges = np.linspace(t_cam[0], t_cam[-1], blocks + 1)
+    offs = []
+    for k in range(blocks):
+        keep = (t_cam < edges[k]) | (t_cam > edges[k + 1])
+        if keep.sum() < 20:
+            continue
+        try:
+            offs.append(estimate_stream_offset(t_robot, T_robot, t_cam[keep], T_cam[keep])[0])
+        except DegenerateError:
+            continue
+    if len(offs) < 3:
+        return float("nan")
+    return float(_jackknife_sigma(np.array(offs)[:, None])[0])
+
+
+def _variogram(r: np.ndarray, t: np.ndarray) -> tuple[float, float]:
+    """White variance σ_w² and random-walk rate q² (per component, per second) of a
+    residual series ``r`` (n, 3) at times ``t``: least squares, both >= 0, on the pairs'
+    half mean squared differences, σ_w² + q² |Δt| / 2."""
+    from scipy.optimize import nnls
+
+    n = len(r)
+    i, j = np.triu_indices(n, 1)
+    if len(i) > 20000:
+        pick = np.random.default_rng(0).choice(len(i), 20000, replace=False)
+        i, j = i[pick], j[pick]
+    y = 0.5 * ((r[i] - r[j]) ** 2).mean(axis=1)
+    A = np.stack([np.ones_like(y), 0.5 * np.abs(t[i] - t[j])], axis=1)
+    (w2, q2), _ = nnls(A, y)
+    return float(w2), float(q2)
+
+
+#: Stations the drift bootstrap solves at most (an even subsample in time beyond: the
+#: random walk's part of the σ does not shrink with more stations, the white part does,
+#: so the subsample's σ is if anything larger).
+DRIFT_MAX_STATIONS = 240
+
+
+def drift_sigma(
+    setup: str,
+    stations: list,
+    times: np.ndarray,
+    X: np.ndarray,
+    *,
+    method: str = "azb",
+    simulations: int = 24,
+    seed: int = 0,
+    frame: str = "camera",
+) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+    """The 1σ (translation mm, rotation deg) of the camera transform under a white +
+    random-walk board-pose error fitted to the residuals (see :class:`StreamUncertainty`),
+    and the fitted model (walk mm/√s, walk deg/√s, white mm, white deg). ``frame``: where
+    the error lives — ``camera`` (a tracker's error, left of T_cam_target) or ``target``
+    (a SLAM trajectory's drift in its world, right of it)."""
+    from calibkit.geometry import (
+        invert_transform,
+        make_transform,
+        matrix_from_rotvec,
+        rotvec_from_matrix,
+    )
+    from calibkit.handeye import _MN, Station, _solve, _Z_from_X
+
+    if len(stations) > DRIFT_MAX_STATIONS:
+        pick = np.linspace(0, len(stations) - 1, DRIFT_MAX_STATIONS).round().astype(int)
+        stations = [stations[k] for k in pick]
+        times = times[pick]
+    M, N = _MN(setup, stations)
+    Ms = M if setup == "eye-in-hand" else invert_transform(M)  # back to T_base_ee
+    dt = np.diff(times, prepend=times[0])
+
+    def errors(Xe: np.ndarray, Nn: np.ndarray) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The variogram fits of the board-pose errors left by the solution ``Xe``."""
+        Ze = _Z_from_X(M, Nn, Xe)
+        Np = invert_transform(Xe) @ invert_transform(M) @ Ze
+        Ee = Nn @ invert_transform(Np) if frame == "camera" else invert_transform(Np) @ Nn
+        return _variogram(Ee[:, :3, 3], times), _variogram(rotvec_from_matrix(Ee[:, :3, :3]), times)
+
+    Z = _Z_from_X(M, N, X)
+    N_pred = invert_transform(X) @ invert_transform(M) @ Z
+    (wt2, qt2), (wr2, qr2) = obs = errors(X, N)
+    rng = np.random.default_rng(seed)
+
+    def simulate(par: tuple[float, float, float, float], k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Solutions on ``k`` streams drawn from the model ``par`` (σ_w², q² per domain),
+        their deviations from X, and the variogram fits of their residuals."""
+        wt2, qt2, wr2, qr2 = par
+        deltas, fits = [], []
+        for _ in range(k):
+            n = len(stations)
+            walk_t = np.cumsum(rng.normal(0, 1, (n, 3)) * np.sqrt(qt2 * dt)[:, None], axis=0)
+            walk_r = np.cumsum(rng.normal(0, 1, (n, 3)) * np.sqrt(qr2 * dt)[:, None], axis=0)
+            et = walk_t + rng.normal(0, np.sqrt(wt2), (n, 3))
+            er = walk_r + rng.normal(0, np.sqrt(wr2), (n, 3))
+            D = make_transform(matrix_from_rotvec(er), et)
+            Ns = D @ N_pred if frame == "camera" else N_pred @ D
+            sim = [Station(s.id, Ms[i], Ns[i]) for i, s in enumerate(stations)]
+            Xs = _solve(setup, sim, method)[0]
+            deltas.append(_pose_delta(X, Xs))
+            (a, b), (c, d) = errors(Xs, Ns)
+            fits.append((a, b, c, d))
+        return np.array(deltas), np.array(fits)
+
+    # The solution absorbs part of the error (a drift shared by the stations moves X and
+    # Z, not the residuals), so the residuals' variogram underestimates the model: the
+    # model is scaled until the simulated residuals show what the real ones show (one
+    # correction, from the ratio of the fits; a component the residuals show nothing of
+    # starts from a tenth of its sibling's size).
+    par = np.array([wt2, max(qt2, 0.1 * wt2), wr2, max(qr2, 0.1 * wr2)])
+    _, fits = simulate(tuple(par), max(8, simulations // 3))
+    seen = np.array([obs[0][0], obs[0][1], obs[1][0], obs[1][1]])
+    mean_fit = fits.mean(axis=0)
+    ratio = np.where(mean_fit > 0, seen / np.maximum(mean_fit, 1e-300), 1.0)
+    par = par * np.clip(ratio, 0.25, 100.0)
+    d, _ = simulate(tuple(par), simulations)
+    sig = np.sqrt((d**2).mean(axis=0))  # about the truth of the simulation: X itself
+    wt2, qt2, wr2, qr2 = par
+    model = (
+        1000 * float(np.sqrt(qt2)),
+        float(np.degrees(np.sqrt(qr2))),
+        1000 * float(np.sqrt(wt2)),
+        float(np.degrees(np.sqrt(wr2))),
+    )
+    return sig, model
+
+
+def stream_uncertainty(
+    setup: str,
+    t_robot: np.ndarray,
+    T_robot: np.ndarray,
+    t_cam: np.ndarray,
+    T_cam: np.ndarray,
+    found: StreamStations,
+    X: np.ndarray,
+    *,
+    method: str = "azb",
+    simulations: int = 24,
+) -> StreamUncertainty:
+    """The σ of a stream hand-eye that survive errors correlated in time and the clock
+    offset's uncertainty (:class:`StreamUncertainty`)."""
+    from calibkit.handeye import _solve
+
+    st = list(found.stations)
+    times = np.array([0.5 * (a + b) for a, b in found.spans_s])
+    if len(st) != len(times):  # stations filtered by id: their spans by the same ids
+        span = {
+            s.id: 0.5 * (a + b) for s, (a, b) in zip(found.stations, found.spans_s, strict=False)
+        }
+        times = np.array([span.get(s.id, 0.0) for s in st])
+    # the error's frame is unknown (a tracker's camera frame, a SLAM world): both, the larger
+    fits = [
+        drift_sigma(setup, st, times, X, method=method, simulations=simulations, frame=f)
+        for f in ("camera", "target")
+    ]
+    drift = np.maximum(fits[0][0], fits[1][0])
+    model = fits[int(np.argmax([f[0][:3].sum() for f in fits]))][1]
+    sig_off = None
+    from_off = np.zeros(6)
+    if found.estimated:
+        sig_off = offset_sigma(t_robot, T_robot, t_cam, T_cam)
+        if np.isfinite(sig_off) and sig_off > 0:
+            try:
+                moved = stations_from_streams(
+                    t_robot,
+                    T_robot,
+                    t_cam,
+                    T_cam,
+                    offset_s=found.offset_s + sig_off,
+                    mode=found.mode,
+                )
+                from_off = np.abs(_pose_delta(X, _solve(setup, list(moved.stations), method)[0]))
+            except (DegenerateError, InputError):
+                pass
+    return StreamUncertainty(
+        sig_off,
+        *model,
+        simulations,
+        tuple(float(v) for v in drift[:3]),  # type: ignore[arg-type]
+        tuple(float(v) for v in drift[3:]),  # type: ignore[arg-type]
+        tuple(float(v) for v in from_off[:3]),  # type: ignore[arg-type]
+        tuple(float(v) for v in from_off[3:]),  # type: ignore[arg-type]
+    )

@@ -564,7 +564,49 @@ def handeye_from_streams(
     ss = stations_from_streams(tr, Tr, tc, Tc, offset_s=offset_s, mode=mode)
     res = calibrate_handeye(list(ss.stations), setup=setup, method=method,
                             max_residual=max_residual or PLAUSIBLE_RESIDUAL)  # fmt: skip
+    res, ss = _stream_sigma(setup, tr, Tr, tc, Tc, ss, res)
     return HandEyeRun(res, ss.stations, (), (str(robot_stream), str(target_stream))), ss
+
+
+def _stream_sigma(
+    setup: str, tr: Any, Tr: Any, tc: Any, Tc: Any, ss: Any, res: Any
+) -> tuple[Any, Any]:
+    """The result with 1σ that survive a stream's errors correlated in time and its clock:
+    each validated σ becomes sqrt(max(validated, drift bootstrap)² + (offset effect)²)
+    (:func:`calibkit.posestream.stream_uncertainty`)."""
+    import dataclasses as dc
+
+    import numpy as np
+
+    from calibkit.handeye import OPENCV_METHODS
+    from calibkit.posestream import stream_uncertainty
+
+    used = set(res.station_ids)
+    kept = dc.replace(ss, stations=tuple(s for s in ss.stations if s.id in used))
+    method = res.method if res.method in ("azb", "lsq", "tsai", *OPENCV_METHODS) else "azb"
+    unc = stream_uncertainty(setup, tr, Tr, tc, Tc, kept, res.camera_pose.T, method=method)
+
+    def combine(valid: Any, stated: Any, block: Any, off: Any) -> tuple[float, ...] | None:
+        base = valid if valid is not None else stated
+        if base is None:
+            return None
+        v = np.sqrt(np.maximum(np.asarray(base), np.asarray(block)) ** 2 + np.asarray(off) ** 2)
+        return tuple(float(x) for x in v)
+
+    t = combine(
+        res.std_validated_translation_mm,
+        res.std_translation_mm,
+        unc.drift_translation_mm,
+        unc.offset_translation_mm,
+    )
+    r = combine(
+        res.std_validated_rotation_deg,
+        res.std_rotation_deg,
+        unc.drift_rotation_deg,
+        unc.offset_rotation_deg,
+    )
+    res = dc.replace(res, std_validated_translation_mm=t, std_validated_rotation_deg=r)
+    return res, dc.replace(ss, uncertainty=unc)
 
 
 @dataclass(frozen=True, eq=False)

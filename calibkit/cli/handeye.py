@@ -270,10 +270,33 @@ def handeye_stream(
         robot_format=robot_format,
         target_format=target_format,
     )
+    unc = ss.uncertainty
+    stream = {
+        "clock_offset_s": ss.offset_s,
+        "clock_offset_estimated": ss.estimated,
+        "rate_correlation": None if not ss.estimated else ss.correlation,
+        "mode": mode,
+        "note": "t_robot = t_camera + clock_offset_s; the validated 1σ include a jackknife "
+        "over time blocks of stations (drift shared by neighbouring stations) and the "
+        "clock offset's σ",
+        **(unc.to_dict() if unc is not None else {}),
+    }
     with plan.writing() as outs:
-        write_handeye_result(outs.path(out), run.result, provenance=obj.provenance(run.inputs))
+        write_handeye_result(
+            outs.path(out),
+            run.result,
+            provenance=obj.provenance(run.inputs),
+            extra={"stream": stream},
+        )
     how = f"estimated (rate correlation {ss.correlation:.2f})" if ss.estimated else "given"
-    obj.summary([f"clock offset t_robot = t_camera {ss.offset_s:+.4f} s ({how}); {len(ss.stations)} stations ({mode})",
+    sig = (
+        f" ± {1000 * unc.offset_sigma_s:.1f} ms"
+        if unc is not None
+        and unc.offset_sigma_s is not None
+        and unc.offset_sigma_s == unc.offset_sigma_s
+        else ""
+    )
+    obj.summary([f"clock offset t_robot = t_camera {ss.offset_s:+.4f} s{sig} ({how}); {len(ss.stations)} stations ({mode})",
                  *handeye_lines(run.result, (), out=out)])  # fmt: skip
 
 

@@ -4,7 +4,7 @@ localisation output and the fused stream (CSV)."""
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -79,10 +79,12 @@ def handeye_file_document(
     *,
     dropped: Sequence[DroppedStation] = (),
     provenance: Provenance | None = None,
+    extra: Mapping[str, object] | None = None,
 ) -> dict[str, object]:
     """The hand-eye result file (``kind: handeye``, :meth:`HandEyeResult.to_dict`) with
-    the dropped stations and how it was made."""
+    the dropped stations, ``extra`` sections (a stream's clock) and how it was made."""
     doc = result.to_dict()
+    doc.update(extra or {})
     if dropped or provenance is not None:
         doc["dropped_stations"] = [d.to_dict() for d in dropped]
     doc.update(provenance or {})
@@ -95,11 +97,13 @@ def write_handeye_result(
     *,
     dropped: Sequence[DroppedStation] = (),
     provenance: Provenance | None = None,
+    extra: Mapping[str, object] | None = None,
 ) -> None:
     """Write the hand-eye result YAML atomically."""
     from calibkit.io import write_yaml
 
-    write_yaml(path, handeye_file_document(result, dropped=dropped, provenance=provenance))
+    doc = handeye_file_document(result, dropped=dropped, provenance=provenance, extra=extra)
+    write_yaml(path, doc)
 
 
 def points_csv(result: LocalizationResult) -> str:

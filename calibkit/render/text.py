@@ -34,6 +34,10 @@ __all__ = [
 ]
 
 
+#: Excluded stations listed one per line in a summary; the rest are counted.
+MAX_LISTED = 12
+
+
 def intrinsics_lines(
     res: IntrinsicsResult, det: DetectionResult, *, out: Where, report_dir: Where | None = None
 ) -> list[str]:
@@ -110,8 +114,12 @@ def handeye_lines(
         )
     lines += [
         f"  station {e.id}: excluded: {e.reason} (angle mismatch {e.median_angle_mismatch_deg:.2f} deg, pitch {e.median_pitch_mismatch_mm:.1f} mm)"
-        for e in res.excluded
+        for e in res.excluded[:MAX_LISTED]
     ]
+    if len(res.excluded) > MAX_LISTED:  # a stream gives thousands of stations
+        lines.append(
+            f"  … and {len(res.excluded) - MAX_LISTED} more excluded stations (all are in the result file)"
+        )
     lines += [f"  station {d.id}: dropped: {d.reason}" for d in dropped]
     lines += [f"  WARNING: {w}" for w in res.warnings]
     lines.append(f"wrote {out}")
