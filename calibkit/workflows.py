@@ -495,7 +495,60 @@ def handeye_from_inputs(
                                 matched_by=st.matched_by)  # fmt: skip
     except DegenerateError as exc:
         raise _with_dropped(exc, st) from None
+    if joints is not None and len(res.excluded) >= 2:
+        hint = kinematic_error_hint(joints, [e.id for e in res.excluded])
+        if hint:
+            import dataclasses as dc
+
+            res = dc.replace(res, warnings=(*res.warnings, hint))
     return HandEyeRun(res, st.stations, st.dropped, st.inputs)
+
+
+def kinematic_error_hint(joints: str | os.PathLike[str], excluded: Sequence[str]) -> str | None:
+    """When the stations are single-joint sweeps around a home configuration and the
+    stations the consensus excluded are the far ends of sweeps, the residual pattern is
+    that of a kinematic (DH table) error — a joint offset grows with the joint's
+    excursion — not of bad stations: a warning that says so, else None.
+
+    Sweeps: at least 60 % of the stations differ from the median configuration in at most
+    one joint (by more than 0.01 rad / 10 mm). Ends: every excluded station moves one
+    joint only, they belong to at most two joints' sweeps (or half as many as there are
+    of them), and no station kept in those sweeps moves farther."""
+    import numpy as np
+
+    from calibkit.kinematics import read_joints_csv
+
+    log = read_joints_csv(Path(joints))
+    if log.ids is None:
+        return None
+    Q = np.asarray(log.q, float).reshape(len(log.ids), -1)
+    dev = np.abs(Q - np.median(Q, axis=0))
+    moved = dev > 0.01
+    if (moved.sum(axis=1) <= 1).mean() < 0.6:
+        return None  # not sweeps: no pattern to read
+    where = {i: k for k, i in enumerate(log.ids)}
+    ks = [where[i] for i in excluded if i in where]
+    if len(ks) < 2:
+        return None
+    by_joint: dict[int, list[int]] = {}
+    for k in ks:
+        if moved[k].sum() != 1:
+            return None
+        by_joint.setdefault(int(np.argmax(moved[k])), []).append(k)
+    if len(by_joint) > max(2, len(ks) // 2):
+        return None  # spread over the arm's joints: no cluster
+    for j, members in by_joint.items():
+        sweep = np.flatnonzero(moved[:, j] & (moved.sum(axis=1) == 1))
+        kept = [k for k in sweep if k not in set(members)]
+        if kept and dev[members, j].min() < dev[kept, j].max():
+            return None  # not the sweep's far end
+    named = {j + 1 for j in by_joint}
+    return (
+        f"the {len(ks)} excluded stations are the far ends of the sweeps of "
+        f"{', '.join(f'J{j}' for j in sorted(named))}: that residual pattern looks like a "
+        "kinematic (DH table) error rather than bad stations; check the arm with `calibkit "
+        "robot calibrate` before trusting this result"
+    )
 
 
 #: Fewest poses a time-stamped stream may hold.
