@@ -1084,6 +1084,7 @@ def _assemble(
     coverage = _coverage(image_points, image_size, opts)
     flagged = tuple(fit.flagged_kept.values())
     scale = _validated_scale(cv, std)
+    wider = _wider_model_note(vs, ms, opts, camera, k, P, cv)
     return IntrinsicsResult(
         camera=camera,
         rms_px=rms_px,
@@ -1101,11 +1102,60 @@ def _assemble(
         cross_validation=cv,
         model_check=mc,
         projection_uncertainty=_projection_uncertainty(camera, k, cov.cov_k, per_view),
-        warnings=(*fit.notes, *_warnings(camera, coverage, per_view, fit.rejected_views, flagged, mc, cv, std, rms_px)),
+        warnings=(*fit.notes, *_warnings(camera, coverage, per_view, fit.rejected_views, flagged, mc, cv, std, rms_px), *wider),
         options=dataclasses.asdict(opts),
         residuals=CornerResiduals(cov.pts.view, cov.pts.point, cov.e2, image_points),
         sigma_scale=scale,
     )  # fmt: skip
+
+
+#: A pinhole calibration whose horizontal field of view is at least this (deg) is also
+#: tried with the fisheye model, on the same corners, to compare held-out RMS.
+WIDE_FOV_DEG = 100.0
+#: The fisheye model is suggested when its held-out RMS is below this share of the fit's.
+WIDER_MODEL_GAIN = 0.8
+
+
+def _wider_model_note(
+    vs: list[ViewObservation],
+    ms: list[np.ndarray],
+    opts: CalibrationOptions,
+    camera: CameraModel,
+    k: np.ndarray,
+    P: np.ndarray,
+    cv: CrossValidation | None,
+) -> tuple[str, ...]:
+    """On a wide lens calibrated with a pinhole model, the held-out RMS of the fisheye
+    (Kannala–Brandt) model on the same corners and folds; a note suggesting it when it is
+    clearly lower (a plumb-bob fit of a 120° lens can look fine on its own views and
+    predict new ones at twice the error)."""
+    from calibkit.camera import field_of_view_deg
+
+    if cv is None or opts.model == "fisheye" or not opts.model_check:
+        return ()
+    try:
+        hfov, vfov = field_of_view_deg(camera)
+    except (InputError, ValueError, np.linalg.LinAlgError):
+        return ()
+    # a pinhole fit of a wide lens may fold over before the image edge (no field of view)
+    if np.isfinite(hfov) and max(hfov, vfov) < WIDE_FOV_DEG:
+        return ()
+    hfov = hfov if np.isfinite(hfov) else float("nan")
+    k0 = np.array([k[0], k[1], k[2], k[3], 0.0, 0.0, 0.0, 0.0])
+    fe = dataclasses.replace(opts, model="fisheye", huber_px=1e6)
+    try:
+        kf, Pf, prob, _ = _solve(vs, ms, "fisheye", fe, k0, P, stages=(1, 2), max_iter=50)
+        cov = _covariance(prob, kf, Pf)
+        held = _cross_validate(prob, cov.blocks, kf, Pf, cv.folds).heldout_rms_px
+    except (np.linalg.LinAlgError, InputError, ValueError):
+        return ()
+    if not held < WIDER_MODEL_GAIN * cv.heldout_rms_px:
+        return ()
+    return (
+        f"wider model: a {'wide' if not np.isfinite(hfov) else f'{hfov:.0f}°'} lens; with --model fisheye the held-out corners reproject "
+        f"at {held:.3f} px RMS against {cv.heldout_rms_px:.3f} px with {opts.model}: "
+        "recalibrate with --model fisheye",
+    )
 
 
 #: (σ_jackknife / σ_formal)² above which the cross-validation says the formal σ is too
