@@ -46,6 +46,7 @@ from calibkit.io import LENGTH_UNITS_M as LENGTH_UNITS  # the project's one leng
 __all__ = [
     "DhProof",
     "Joint",
+    "JointMap",
     "Robot",
     "RobotTable",
     "UrdfComparison",
@@ -118,6 +119,24 @@ class Joint:
 
 
 @dataclass(frozen=True, eq=False)
+class JointMap:
+    """How a controller reports the joints: ``q_table = A · q_controller + b`` (SI).
+
+    Industrial controllers log joint values that are not the table's: FANUC's J3 is
+    coupled to J2, some axes run reversed, zeros differ. A table's ``controller`` block
+    states it per joint — ``sign`` (±1), ``offset`` (table units) and ``coupling`` (other
+    joints' controller values, each with a factor) — so a controller log is read as it
+    is: q_table_i = sign_i · q_i + offset_i + Σ_j coupling_ij · q_j."""
+
+    A: np.ndarray
+    b: np.ndarray
+
+    def apply(self, Q: npt.ArrayLike) -> np.ndarray:
+        """Table joint values of controller values ``Q`` (n,) or (m, n)."""
+        return np.asarray(Q, float) @ self.A.T + self.b
+
+
+@dataclass(frozen=True, eq=False)
 class RobotTable:
     """A robot's kinematic table.
 
@@ -143,6 +162,12 @@ class RobotTable:
     T_ee_tool: np.ndarray | None = None
     source: str = ""
     description: str = ""
+    #: how the arm's controller reports the joints (None: as the table's variables)
+    controller: JointMap | None = None
+
+    def table_joints(self, Q: npt.ArrayLike) -> np.ndarray:
+        """The table's joint values of a joint log as the controller wrote it."""
+        return np.asarray(Q, float) if self.controller is None else self.controller.apply(Q)
 
     def __post_init__(self) -> None:
         if self.convention not in CONVENTIONS:
@@ -261,6 +286,26 @@ class RobotTable:
             d["flange"] = tf(self.T_flange)
         if self.T_ee_tool is not None:
             d["tool"] = tf(self.T_ee_tool)
+        if self.controller is not None:
+            rows_c = []
+            for i, j in enumerate(self.joints):
+                qs = A if j.type == "revolute" else L
+                row_c: dict[str, Any] = {"sign": int(np.sign(self.controller.A[i, i]))}
+                if self.controller.b[i] != 0:
+                    row_c["offset"] = float(self.controller.b[i] * qs)
+                cpl = {
+                    f"J{k + 1}": float(c)
+                    for k, c in enumerate(self.controller.A[i])
+                    if k != i and c != 0
+                }
+                if cpl:
+                    row_c["coupling"] = cpl
+                rows_c.append(row_c)
+            d["controller"] = {
+                "note": "q_table_i = sign_i * q_i + offset_i + sum_j coupling_ij * q_j "
+                "(q: the controller's joint values)",
+                "joints": rows_c,
+            }
         return d
 
 
@@ -412,6 +457,52 @@ def _convention(value: Any, source: str) -> str:
     return conv
 
 
+def _controller_from_doc(
+    spec: Any, joints: Sequence[Joint], L: float, A: float, source: str
+) -> JointMap:
+    """The ``controller:`` block of a table (see :class:`JointMap`)."""
+    rows = spec.get("joints") if isinstance(spec, Mapping) else None
+    n = len(joints)
+    if not isinstance(rows, Sequence) or isinstance(rows, str) or len(rows) != n:
+        raise InputError(
+            f"{source}: controller: needs 'joints', a list of {n} entries (sign, offset, coupling), "
+            "one per joint"
+        )
+    M, b = np.zeros((n, n)), np.zeros(n)
+    by_name = {j.name: k for k, j in enumerate(joints)} | {f"J{k + 1}": k for k in range(n)}
+    for i, (row, j) in enumerate(zip(rows, joints, strict=True)):
+        w = f"{source}: controller joint {i + 1} ({j.name})"
+        row = row or {}
+        if not isinstance(row, Mapping):
+            raise InputError(f"{w}: expected a mapping with sign, offset, coupling")
+        unknown = sorted(set(map(str, row)) - {"sign", "offset", "coupling"})
+        if unknown:
+            raise InputError(f"{w}: unknown key {unknown[0]!r} (sign, offset, coupling)")
+        sign = row.get("sign", 1)
+        if sign not in (1, -1):
+            raise InputError(f"{w}: sign must be 1 or -1, got {sign!r}")
+        M[i, i] = float(sign)
+        qs = A if j.type == "revolute" else L
+        b[i] = _number(row.get("offset", 0.0), f"{w} offset") * qs
+        cpl = row.get("coupling") or {}
+        if not isinstance(cpl, Mapping):
+            raise InputError(f"{w}: coupling must map joints (J2 or a name) to factors")
+        for other, c in cpl.items():
+            k = by_name.get(str(other))
+            if k is None or k == i:
+                raise InputError(f"{w}: coupling names {other!r}, not another joint of the table")
+            if joints[k].type != j.type:
+                raise InputError(
+                    f"{w}: coupling to {joints[k].name} mixes a revolute and a prismatic joint"
+                )
+            M[i, k] = _number(c, f"{w} coupling {other}")
+    if abs(np.linalg.det(M)) < 1e-9:
+        raise InputError(
+            f"{source}: controller: the joint map is singular (two joints read as one)"
+        )
+    return JointMap(M, b)
+
+
 def robot_table_from_dict(doc: Mapping[str, Any], *, source: str = "robot") -> RobotTable:
     """Build a :class:`RobotTable` from the YAML layout (``kind: robot``)."""
     if not isinstance(doc, Mapping):
@@ -448,6 +539,8 @@ def robot_table_from_dict(doc: Mapping[str, Any], *, source: str = "robot") -> R
         kw["T_flange"] = _transform_spec(doc["flange"], L, A, f"{source}: flange", conv)
     if doc.get("tool") is not None:
         kw["T_ee_tool"] = _transform_spec(doc["tool"], L, A, f"{source}: tool", conv)
+    if doc.get("controller") is not None:
+        kw["controller"] = _controller_from_doc(doc["controller"], joints, L, A, source)
     return RobotTable(
         name=str(doc.get("name", Path(source).stem)),
         convention=conv,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -371,7 +371,8 @@ def robot_poses_from_inputs(
         raise InputError("--joints needs --robot (a shipped name or a table file)")
     r = load_robot(robot)
     log = read_joints_csv(joints, n_joints=r.n_joints, types=[j.type for j in r.table.joints])  # type: ignore[arg-type]
-    return PoseTable(T=r.fk_many(log.q), ids=log.ids, name="T_base_ee", source=str(joints))
+    q = r.table.table_joints(log.q)  # a controller's values, read as the table states
+    return PoseTable(T=r.fk_many(q), ids=log.ids, name="T_base_ee", source=str(joints))
 
 
 @dataclass(frozen=True, eq=False)
@@ -495,6 +496,13 @@ def handeye_from_inputs(
                                 matched_by=st.matched_by)  # fmt: skip
     except DegenerateError as exc:
         raise _with_dropped(exc, st) from None
+    except InputError as exc:
+        if joints is None or robot is None or "no common mistake" not in str(exc):
+            raise
+        hint = joint_map_hint(setup, joints, robot, st.stations, max_residual or PLAUSIBLE_RESIDUAL)
+        if hint is None:
+            raise
+        raise InputError(f"{exc.one_line().split('; no common mistake')[0]}: {hint}") from None
     if joints is not None and len(res.excluded) >= 2:
         hint = kinematic_error_hint(joints, [e.id for e in res.excluded])
         if hint:
@@ -502,6 +510,88 @@ def handeye_from_inputs(
 
             res = dc.replace(res, warnings=(*res.warnings, hint))
     return HandEyeRun(res, st.stations, st.dropped, st.inputs)
+
+
+def joint_map_hint(
+    setup: str,
+    joints: str | os.PathLike[str],
+    robot: str | os.PathLike[str],
+    stations: Sequence[Any],
+    limits: tuple[float, float],
+) -> str | None:
+    """When hand-eye from a joint log fits badly, the usual ways a controller's joints
+    differ from the table's, tried one at a time: a joint reversed, a joint coupled to the
+    one before (FANUC's J3 = its J3 ± J2), a zero 90° off. The one that makes the stations
+    fit (the smallest residual within ``limits``), as the table's ``controller`` block
+    would state it; None when none fits."""
+    import numpy as np
+
+    from calibkit.handeye import Station, _quick_residual
+    from calibkit.kinematics import load_robot, read_joints_csv
+
+    r = load_robot(robot)
+    log = read_joints_csv(Path(joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints])
+    if log.ids is None:
+        return None
+    row = {i: k for k, i in enumerate(log.ids)}
+    keep = [s for s in stations if s.id in row]
+    if len(keep) < 4:
+        return None
+    Q = r.table.table_joints(log.q)[[row[s.id] for s in keep]]
+    n = r.n_joints
+    variants: list[tuple[str, str, np.ndarray]] = []
+    for i in range(n):
+        q = Q.copy()
+        q[:, i] = -q[:, i]
+        variants.append((f"J{i + 1} runs reversed", f"joint {i + 1}: {{sign: -1}}", q))
+    for i in range(n - 1):
+        if r.table.joints[i].type != r.table.joints[i + 1].type:
+            continue
+        for s in (1.0, -1.0):
+            q = Q.copy()
+            q[:, i + 1] += s * Q[:, i]
+            sgn = "+" if s > 0 else "−"
+            variants.append(
+                (
+                    f"J{i + 2} is reported coupled to J{i + 1} (table q{i + 2} = J{i + 2} {sgn} J{i + 1}, as FANUC controllers report J3)",
+                    f"joint {i + 2}: {{coupling: {{J{i + 1}: {s:g}}}}}",
+                    q,
+                )
+            )
+    for i in range(n):
+        if r.table.joints[i].type != "revolute":
+            continue
+        for s in (1.0, -1.0):
+            q = Q.copy()
+            q[:, i] += s * np.pi / 2
+            variants.append(
+                (
+                    f"J{i + 1}'s zero is 90° off the table's",
+                    f"joint {i + 1}: {{offset: {90 * s:g}}} (deg)",
+                    q,
+                )
+            )
+    import warnings
+
+    fits = []
+    for why, block, q in variants:
+        try:
+            with warnings.catch_warnings():  # a trial's joint values may pass a full turn
+                warnings.simplefilter("ignore")
+                T = r.fk_many(q, check_limits=False)
+            alt = [Station(s.id, T[k], s.T_cam_target) for k, s in enumerate(keep)]
+            mm, deg = _quick_residual(setup, alt)
+        except (InputError, DegenerateError, np.linalg.LinAlgError, ValueError):
+            continue
+        if mm <= limits[0] and deg <= limits[1]:
+            fits.append((mm / limits[0] + deg / limits[1], why, block, mm, deg))
+    if not fits:
+        return None
+    _, why, block, mm, deg = min(fits)
+    return (
+        f"the joint log fits the table if {why} — read so, the stations fit to {mm:.2f} mm / "
+        f"{deg:.3f} deg; state it in the table's controller block ({block})"
+    )
 
 
 def kinematic_error_hint(joints: str | os.PathLike[str], excluded: Sequence[str]) -> str | None:
@@ -1189,6 +1279,7 @@ def calibrate_kinematics_from_files(
 
     r = load_robot(robot)
     log = read_joints_csv(Path(joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints])
+    log = replace(log, q=r.table.table_joints(log.q))
     if (target_poses is None) == (images is None):
         raise InputError(
             "give the board poses as --target-poses, or --images with --camera and --target"

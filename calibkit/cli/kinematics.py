@@ -118,8 +118,9 @@ def fk(
         log = read_joints_csv(
             joints_csv, n_joints=robot.n_joints, types=[j.type for j in robot.table.joints]
         )
+        q_table = robot.table.table_joints(log.q)  # as the table's controller block says
         T = robot.fk_many(
-            robot.check_joints(log.q, check_limits=not no_limits, source=str(joints_csv)),
+            robot.check_joints(q_table, check_limits=not no_limits, source=str(joints_csv)),
             frame=frame,
             check_limits=False,
         )
@@ -127,7 +128,7 @@ def fk(
         obj.info(f"wrote {len(T)} poses T_base_{frame} to {out}")
         return
     q = _parse_joints(joints, robot.n_joints, deg, [j.type for j in robot.table.joints])
-    T = robot.fk(q, frame=frame, check_limits=not no_limits)
+    T = robot.fk(robot.table.table_joints(q), frame=frame, check_limits=not no_limits)
     from calibkit.geometry import quat_xyzw_from_matrix
 
     if as_json:
