@@ -429,3 +429,28 @@ def nominal_handeye(
         [Station(f"s{i:03d}", Tbe[i], N[i]) for i in range(len(N))], setup=setup, verify=False
     )
     return he.camera_pose.T, he.target_pose.T
+
+
+def session_errors(
+    setup: str,
+    table: Any,
+    result: KinematicCalibration,
+    X0: np.ndarray,
+    Q: np.ndarray,
+    N: np.ndarray,
+) -> tuple[float, float]:
+    """Board-position RMS (mm) on another session's stations, with the nominal table (and
+    the nominal hand-eye X0) and with the calibrated one (and its X): the mount stays, the
+    fixed transform (board in the base, or the base in the camera) is refitted on the
+    session, as a new session places it anew."""
+    from calibkit.geometry import average_transforms
+
+    out = []
+    for tab, X in ((table, X0), (result.table, result.X)):
+        M = fk_with_deltas(tab, np.zeros((len(tab.joints), 4)), Q)
+        if setup == "eye-to-hand":
+            M = invert_transform(M)
+        Z = average_transforms(M @ X @ N)
+        r = _Problem(setup, tab, Q, N, X, Z).residuals(np.zeros(12 + 4 * len(tab.joints)))
+        out.append(float(np.sqrt(np.mean(np.sum((1000 * r[:, 3:]) ** 2, axis=1)))))
+    return out[0], out[1]

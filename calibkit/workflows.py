@@ -1253,6 +1253,9 @@ class KinematicRun:
     handeye: Any
     result: Any
     heldout_mm: tuple[float, float] | None
+    #: a second session's board-position RMS (mm), nominal and calibrated table, and its
+    #: station count (None without --test-joints)
+    test_session_mm: tuple[float, float, int] | None = None
 
 
 def calibrate_kinematics_from_files(
@@ -1266,6 +1269,8 @@ def calibrate_kinematics_from_files(
     target: Any = None,
     params: Sequence[str] | None = None,
     folds: int = 5,
+    test_joints: str | os.PathLike[str] | None = None,
+    test_target_poses: str | os.PathLike[str] | None = None,
 ) -> KinematicRun:
     """Joint log + board poses (a pose CSV, or detected in ``images`` with ``camera`` and
     ``target``; matched by id = image stem) → hand-eye with the nominal table, then the
@@ -1328,7 +1333,56 @@ def calibrate_kinematics_from_files(
     N = np.asarray(tp.T)[[b for _, b in pairs]]
     ids = tuple(log.ids[a] for a, _ in pairs)
     r.check_joints(Q)
+    _warn_if_sweeps(Q)
     X0, Z0 = nominal_handeye(r, Q, N, setup)
     res = calibrate_kinematics(setup, r.table, Q, N, X0, Z0, params=params or DELTA_NAMES)
     held = heldout_errors(setup, r.table, Q, N, X0, Z0, folds=folds) if folds >= 2 else None
-    return KinematicRun(r, ids, (X0, Z0), res, held)
+    test = None
+    if (test_joints is None) != (test_target_poses is None):
+        raise InputError("a test session needs both --test-joints and --test-target-poses")
+    if test_joints is not None and test_target_poses is not None:
+        from calibkit.kincal import session_errors
+
+        tlog = read_joints_csv(
+            Path(test_joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints]
+        )
+        ttp = read_poses_csv(test_target_poses, name="T_cam_target")
+        if tlog.ids is None or ttp.ids is None:
+            raise InputError(
+                "the test session pairs joints and board poses by id: both files need an id column"
+            )
+        tw = {i: k for k, i in enumerate(ttp.ids)}
+        tp_ = [(k, tw[i]) for k, i in enumerate(tlog.ids) if i in tw]
+        if len(tp_) < 3:
+            raise InputError(
+                f"{test_joints}: {len(tp_)} test stations have both joint values and a board pose; need 3"
+            )
+        Qt = r.table.table_joints(tlog.q)[[a for a, _ in tp_]]
+        Nt = np.asarray(ttp.T)[[b for _, b in tp_]]
+        nom, cal = session_errors(setup, r.table, res, X0, Qt, Nt)
+        test = (nom, cal, len(tp_))
+    return KinematicRun(r, ids, (X0, Z0), res, held, test)
+
+
+def _warn_if_sweeps(Q: Any) -> None:
+    """Stations that are single-joint sweeps around one configuration never move joints
+    together: a within-session held-out check then flatters the calibration (a real arm:
+    53 % of the error removed in-session, 4 % on a second session)."""
+    import warnings
+
+    import numpy as np
+
+    from calibkit.errors import CalibkitWarning
+
+    moved = np.abs(Q - np.median(Q, axis=0)) > 0.01
+    single = int((moved.sum(axis=1) <= 1).sum())
+    if single >= 0.6 * len(Q):
+        warnings.warn(
+            f"{single} of {len(Q)} stations move one joint only from a common configuration "
+            "(single-joint sweeps): joints are never excited together, so errors that show only "
+            "in combination stay hidden and the k-fold held-out check is optimistic; add "
+            "stations that move several joints at once, and check on a second session "
+            "(--test-joints, --test-target-poses)",
+            CalibkitWarning,
+            stacklevel=2,
+        )

@@ -107,3 +107,80 @@ def test_no_kinematic_hint_for_stations_excluded_at_random(tmp_path: Path) -> No
         for _ in range(300)
     )
     assert hints <= 0.03 * 300, hints
+
+
+def _session(tmp: Path, robot, delta, X, Z, Q, name: str) -> tuple[Path, Path]:
+    M = fk_with_deltas(robot.table, delta, Q)
+    N = invert_transform(X) @ invert_transform(M) @ Z
+    rng = np.random.default_rng(len(name))
+    for k in range(len(N)):
+        N[k] = N[k] @ make_transform(
+            matrix_from_rotvec(rng.normal(0, np.radians(0.05), 3)), rng.normal(0, 3e-4, 3)
+        )
+    ids = tuple(f"{name}{k:02d}" for k in range(len(Q)))
+    joints = tmp / f"{name}_joints.csv"
+    cols = ["id", *(f"q{i}_deg" for i in range(1, 7))]
+    joints.write_text(csv_text(cols, [[i, *np.degrees(q)] for i, q in zip(ids, Q, strict=True)]))
+    target = tmp / f"{name}_target_poses.csv"
+    write_poses_csv(target, PoseTable(N, ids, "T_cam_target"))
+    return joints, target
+
+
+def test_second_session_and_sweep_warning(tmp_path: Path) -> None:
+    """Issue 25 item 1: a second session checks the calibration across sessions (the board
+    placed anew), and single-joint sweeps are warned about."""
+    import yaml
+
+    from calibkit.synthetic.kinematic import synth_kinematic_stations
+
+    robot = load_robot("ur5e")
+    truth = synth_kinematic_stations(robot, 40, np.random.default_rng(11), setup="eye-in-hand")
+    X, Z, delta = truth["X"], truth["Z"], truth["delta"]
+    j1, t1 = _session(tmp_path, robot, delta, X, Z, truth["Q_true"], "a")
+    Q2 = robot.random_configurations(25, np.random.default_rng(12)) * 0.6
+    Z2 = Z @ make_transform(matrix_from_rotvec([0, 0, 0.3]), [0.05, -0.02, 0.0])  # board moved
+    j2, t2 = _session(tmp_path, robot, delta, X, Z2, Q2, "b")
+    out = tmp_path / "cal.yaml"
+    code, text, err = run_cli(
+        "robot",
+        "calibrate",
+        "ur5e",
+        "--joints",
+        str(j1),
+        "--target-poses",
+        str(t1),
+        "--setup",
+        "eye-in-hand",
+        "--folds",
+        "0",
+        "--test-joints",
+        str(j2),
+        "--test-target-poses",
+        str(t2),
+        "-o",
+        str(out),
+    )
+    assert code == 0, err
+    doc = yaml.safe_load(out.read_text())["calibration"]["test_session_board_position_rms_mm"]
+    assert doc["stations"] == 25
+    assert doc["calibrated_table"] < 0.5 * doc["nominal_table"], doc
+    assert "second session (25 stations)" in text and "single-joint" not in err
+    # sweeps: warned
+    js, ts = _sweeps(tmp_path, 1)
+    code, _, err = run_cli(
+        "robot",
+        "calibrate",
+        "ur5e",
+        "--joints",
+        str(js),
+        "--target-poses",
+        str(ts),
+        "--setup",
+        "eye-to-hand",
+        "--folds",
+        "0",
+        "-o",
+        str(tmp_path / "s.yaml"),
+    )
+    assert code == 0, err
+    assert "single-joint sweeps" in err and "--test-joints" in err

@@ -457,12 +457,22 @@ def robot_check(
               help="Which row errors to consider (comma list of dtheta, dd, da, dalpha).")  # fmt: skip
 @click.option("--folds", type=click.IntRange(0, 20), default=5, show_default=True,
               help="k-fold held-out check of the absolute accuracy (0: skip).")  # fmt: skip
+@click.option(
+    "--test-joints",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="A second session's joint log: the calibration checked on it (with --test-target-poses).",
+)
+@click.option(
+    "--test-target-poses",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The second session's board poses (T_cam_target, ids as in --test-joints).",
+)
 @click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="Corrected robot table (YAML, kind: robot) with the identified errors and their 1σ.")  # fmt: skip
 @click.option("--urdf", "urdf_out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also a URDF of the corrected chain (base → flange).")  # fmt: skip
 @click.pass_obj
-def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, images, camera_path, board_path, setup, params, folds, out, urdf_out) -> None:  # fmt: skip
+def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, images, camera_path, board_path, setup, params, folds, test_joints, test_target_poses, out, urdf_out) -> None:  # fmt: skip
     """Identify the arm's real DH / modified-DH row errors (joint offset, d, a, α) together
     with the hand-eye transforms, from joint logs and board poses; only what the stations
     can identify is reported (the rest is fixed, with the reason); held-out stations show
@@ -472,14 +482,23 @@ def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, 
     from calibkit.workflows import calibrate_kinematics_from_files
 
     src = robot_file(name)
-    inputs = [src, joints_path, target_path, camera_path, board_path]
+    inputs = [
+        src,
+        joints_path,
+        target_path,
+        camera_path,
+        board_path,
+        test_joints,
+        test_target_poses,
+    ]
     plan = obj.outputs(inputs)
     plan.file(out, suffixes=(".yaml", ".yml"), what="robot tables")
     plan.file(urdf_out, suffixes=(".urdf",), what="URDF files")
     robot = resolve_robot(name, base_frame, tip_frame)
     run = calibrate_kinematics_from_files(
         robot, joints_path, target_path, setup=setup, images=images, camera=camera_path, target=board_path,
-        params=_param_list(params), folds=folds,
+        params=_param_list(params), folds=folds, test_joints=test_joints,
+        test_target_poses=test_target_poses,
     )  # fmt: skip
     from calibkit.io import dump_yaml
 

@@ -237,6 +237,9 @@ def kinematic_file_document(
         "residual_rms_calibrated": {"translation_mm": res.rms_calibrated[0], "rotation_deg": res.rms_calibrated[1]},
         "heldout_board_position_rms_mm": None if run.heldout_mm is None else
         {"nominal_table": run.heldout_mm[0], "calibrated_table": run.heldout_mm[1]},
+        "test_session_board_position_rms_mm": None if run.test_session_mm is None else
+        {"nominal_table": run.test_session_mm[0], "calibrated_table": run.test_session_mm[1],
+         "stations": run.test_session_mm[2]},
         "noise": dict(res.noise),
         xn: tf(res.X),
         zn: tf(res.Z),

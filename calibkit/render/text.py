@@ -308,6 +308,12 @@ def kinematic_lines(run: KinematicRun, *, out: Where, urdf: Where | None = None)
             f"  held-out board position RMS: nominal table (hand-eye only) {run.heldout_mm[0]:.2f} mm -> "
             f"calibrated {run.heldout_mm[1]:.2f} mm"
         )
+    if run.test_session_mm is not None:
+        nom, cal, n = run.test_session_mm
+        lines.append(
+            f"  second session ({n} stations): board position RMS nominal table {nom:.2f} mm -> "
+            f"calibrated {cal:.2f} mm ({100 * (1 - cal / nom):.0f} % of the error removed)"
+        )
     lines += [f"  WARNING: {w}" for w in res.warnings]
     lines.append(f"wrote {out}" + (f" and {urdf}" if urdf else ""))
     return lines
