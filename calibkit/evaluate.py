@@ -320,7 +320,7 @@ def _check_against_true_mount(
             f"{key}: it is a result of another setup"
         )
     true = np.asarray(doc[key]["matrix"], float)
-    dmm, ddeg = (float(np.asarray(v).ravel()[0]) for v in transform_distance(true, given))
+    dmm, ddeg = (float(v) for v in transform_distance(true, given))
     what = f"the hand-eye result is {dmm:.1f} mm / {ddeg:.2f}° from the dataset's true mount ({path.name})"
     if dmm > 1000 * MOUNT_REFUSE[0] or ddeg > MOUNT_REFUSE[1]:
         raise InputError(

@@ -305,6 +305,12 @@ def dump_yaml(data: Mapping[str, Any]) -> str:
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 #: What makes a cell's text plain again in a spreadsheet: a leading apostrophe.
 _SHIELD = "'"
+#: What may follow a shield that :func:`csv_uncell` removes.
+_SHIELDED = (*FORMULA_START, _SHIELD)
+
+
+def _has_break(v: object) -> bool:
+    return isinstance(v, str) and ("\r" in v or "\n" in v)
 
 
 def _is_number(text: str) -> bool:
@@ -325,14 +331,14 @@ def csv_cell(value: Any) -> Any:
         return value
     if value[0] in FORMULA_START and not _is_number(value):
         return _SHIELD + value
-    if value[0] == _SHIELD and value[1:2] and value[1] in (*FORMULA_START, _SHIELD):
+    if value[0] == _SHIELD and value[1:2] and value[1] in _SHIELDED:
         return _SHIELD + value
     return value
 
 
 def csv_uncell(text: str) -> str:
     """The text :func:`csv_cell` shielded, as it was."""
-    if text[:1] == _SHIELD and text[1:2] and text[1] in (*FORMULA_START, _SHIELD):
+    if text[:1] == _SHIELD and text[1:2] and text[1] in _SHIELDED:
         return text[1:]
     return text
 
@@ -353,9 +359,7 @@ def csv_text(
     text = buf.getvalue()
     if lineterminator == "\r\n":
         return text
-    breaks = any(
-        isinstance(c, str) and ("\r" in c or "\n" in c) for row in [head, *body] for c in row
-    )
+    breaks = any(_has_break(c) for row in [head, *body] for c in row)
     return text if breaks else text.replace("\r\n", lineterminator)
 
 
@@ -372,11 +376,8 @@ def frame_csv(df: Any, **kwargs: Any) -> str:
         safe = safe.copy()
         for c in text_cols:
             safe[c] = safe[c].map(csv_cell)
-    texts = [*map(str, safe.columns)] + [
-        v for c in text_cols for v in safe[c] if isinstance(v, str) and ("\r" in v or "\n" in v)
-    ]
-    if any("\r" in v or "\n" in v for v in texts):  # quoted only under \r\n (see csv_text)
-        kwargs.setdefault("lineterminator", "\r\n")
+    if any(map(_has_break, safe.columns)) or any(_has_break(v) for c in text_cols for v in safe[c]):
+        kwargs.setdefault("lineterminator", "\r\n")  # quoted only under \r\n (see csv_text)
     return str(safe.to_csv(None, **kwargs))
 
 

@@ -1116,9 +1116,6 @@ class UrdfComparison:
         )
 
 
-_TIP_CANDIDATES = ("tool0", "flange", "panda_link8", "link8", "ee_link", "end_effector")
-
-
 def check_urdf(path: Path) -> None:
     """See :func:`calibkit.urdf.check_urdf` (kept here for calibkit 0.1 callers)."""
     from calibkit.urdf import check_urdf as _check
@@ -1318,10 +1315,6 @@ def rounding_note(chain: Any, table: RobotTable, *, n: int = 200) -> DhProof | N
     with the largest FK difference of ``table`` against the file as printed; that proof."""
     if not chain.rounding.count:
         return None
-    import warnings
-
-    from calibkit.errors import CalibkitWarning
-
     p = prove(table, chain.as_written(), n=n)
     if p.max_position_m <= 1e-9 and p.max_rotation_rad <= 1e-9:
         return p  # printed to enough digits that the snap changes nothing

@@ -481,17 +481,14 @@ def est_sphere(
             # an even subsample of at least max_fit_points (under 2x that): plenty for 4
             # unknowns, and enough for the curvature test on a small fruit's cap
             idx = idx[:: max(1, n_full // max_fit_points)]
-            P = np.empty((len(idx), 3))
-            P[:, :2] = grid[idx] * z[idx, None]
-            P[:, 2] = z[idx]
-            cands.append((m, P, n_full))
+            cands.append((m, _back_project(grid, z, idx), n_full))
     fits = _fit_spheres([P for _, P, _ in cands], radius_m, s_r)
     fx, fy, cx, cy = camera.fx, camera.fy, camera.cx, camera.cy
     for (m, P, n_full), fit in zip(cands, fits, strict=True):
         if fit is None:
             continue
         c, r, noise = fit
-        if not 0.6 * radius_m <= r <= 1.6 * radius_m:
+        if not _expected_radius(r, radius_m):
             continue  # not an object of the expected size (a wall, a leaf, a fragment)
         # The box is the visible part of the object, so no larger than its silhouette: an
         # object of about the prior radius cannot lie farther than 2 R f / (box size)
@@ -552,10 +549,7 @@ def est_sphere(
         )
     idx = np.flatnonzero(finite_grid)
     stride = max(1, len(idx) // (4 * GROW_MAX_POINTS))  # an even sample of the box is enough
-    idx = idx[::stride]
-    P_all = np.empty((len(idx), 3))
-    P_all[:, :2] = grid[idx] * z[idx, None]
-    P_all[:, 2] = z[idx]
+    P_all = _back_project(grid, z, idx[::stride])
     c, r, noise, n_pts = _grow_sphere(P_all, c, r, noise, n_pts, radius_m, s_r, stride=stride)
     return Estimate(
         c,
@@ -653,6 +647,20 @@ def _fit_spheres(
     return out
 
 
+def _back_project(grid: np.ndarray, z: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Camera-frame points (k, 3) of the pixels ``idx``: normalised rays ``grid`` (x, y per
+    pixel) times depth ``z``."""
+    P = np.empty((len(idx), 3))
+    P[:, :2] = grid[idx] * z[idx, None]
+    P[:, 2] = z[idx]
+    return P
+
+
+def _expected_radius(r: float, radius_m: float) -> bool:
+    """A fitted radius of an object of prior radius ``radius_m`` (0.6x to 1.6x)."""
+    return 0.6 * radius_m <= r <= 1.6 * radius_m
+
+
 #: Points a sphere is refined on (an even subsample of its inliers): the limb pins the
 #: radius with a few hundred; more only costs time.
 GROW_MAX_POINTS = 400
@@ -667,7 +675,6 @@ def _grow_sphere(
     radius_m: float,
     s_r: float,
     *,
-    rounds: int = 1,
     stride: int = 1,
 ) -> tuple[np.ndarray, float, float, int]:
     """Refit a chosen sphere on every point of the box it explains (within 3 σ, at least
@@ -676,17 +683,15 @@ def _grow_sphere(
     in 15 came out 13 mm deep. The limb's pixels pin it. The refit is kept when it stays a
     sphere of the expected size; occluders and background are not inliers of the fruit.
     ``P`` is every ``stride``-th point of the box; ``n_pts`` counts the chosen surface's."""
-    for _ in range(rounds):
-        res = np.abs(np.linalg.norm(P - c, axis=1) - r)
-        inl = np.flatnonzero(res < max(3.0 * noise, 0.0015))
-        if len(inl) * stride <= n_pts or len(inl) < 30:
-            break
-        sel = inl[:: max(1, len(inl) // GROW_MAX_POINTS)]
-        fit = _fit_spheres([P[sel]], radius_m, s_r)[0]
-        if fit is None or not 0.6 * radius_m <= fit[1] <= 1.6 * radius_m:
-            break
-        c, r, noise, n_pts = fit[0], fit[1], fit[2], len(inl) * stride
-    return c, r, noise, n_pts
+    res = np.abs(np.linalg.norm(P - c, axis=1) - r)
+    inl = np.flatnonzero(res < max(3.0 * noise, 0.0015))
+    if len(inl) * stride <= n_pts or len(inl) < 30:
+        return c, r, noise, n_pts
+    sel = inl[:: max(1, len(inl) // GROW_MAX_POINTS)]
+    fit = _fit_spheres([P[sel]], radius_m, s_r)[0]
+    if fit is None or not _expected_radius(fit[1], radius_m):
+        return c, r, noise, n_pts
+    return fit[0], fit[1], fit[2], len(inl) * stride
 
 
 def _fit_one(P: np.ndarray, radius_m: float, s_r: float) -> tuple[np.ndarray, float, float] | None:

@@ -333,7 +333,6 @@ def drift_sigma(
         stations = [stations[k] for k in pick]
         times = times[pick]
     M, N = _MN(setup, stations)
-    Ms = M if setup == "eye-in-hand" else invert_transform(M)  # back to T_base_ee
     dt = np.diff(times, prepend=times[0])
 
     def errors(Xe: np.ndarray, Nn: np.ndarray) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -361,7 +360,7 @@ def drift_sigma(
             er = walk_r + rng.normal(0, np.sqrt(wr2), (n, 3))
             D = make_transform(matrix_from_rotvec(er), et)
             Ns = D @ N_pred if frame == "camera" else N_pred @ D
-            sim = [Station(s.id, Ms[i], Ns[i]) for i, s in enumerate(stations)]
+            sim = [Station(s.id, s.T_base_ee, Ns[i]) for i, s in enumerate(stations)]
             Xs = _solve(setup, sim, method)[0]
             deltas.append(_pose_delta(X, Xs))
             (a, b), (c, d) = errors(Xs, Ns)
@@ -408,12 +407,7 @@ def stream_uncertainty(
     from calibkit.handeye import _solve
 
     st = list(found.stations)
-    times = np.array([0.5 * (a + b) for a, b in found.spans_s])
-    if len(st) != len(times):  # stations filtered by id: their spans by the same ids
-        span = {
-            s.id: 0.5 * (a + b) for s, (a, b) in zip(found.stations, found.spans_s, strict=False)
-        }
-        times = np.array([span.get(s.id, 0.0) for s in st])
+    times = np.array([0.5 * (a + b) for a, b in found.spans_s])  # one span per station
     # the error's frame is unknown (a tracker's camera frame, a SLAM world): both, the larger
     fits = [
         drift_sigma(setup, st, times, X, method=method, simulations=simulations, frame=f)
@@ -438,12 +432,16 @@ def stream_uncertainty(
                 from_off = np.abs(_pose_delta(X, _solve(setup, list(moved.stations), method)[0]))
             except (DegenerateError, InputError):
                 pass
+
+    def three(v: np.ndarray) -> tuple[float, float, float]:
+        return float(v[0]), float(v[1]), float(v[2])
+
     return StreamUncertainty(
         sig_off,
         *model,
         simulations,
-        tuple(float(v) for v in drift[:3]),  # type: ignore[arg-type]
-        tuple(float(v) for v in drift[3:]),  # type: ignore[arg-type]
-        tuple(float(v) for v in from_off[:3]),  # type: ignore[arg-type]
-        tuple(float(v) for v in from_off[3:]),  # type: ignore[arg-type]
+        three(drift[:3]),
+        three(drift[3:]),
+        three(from_off[:3]),
+        three(from_off[3:]),
     )

@@ -93,8 +93,9 @@ class UrdfText:
     mimic: dict[str, tuple[str, float, float]]
 
 
-def _snap_angle(token: str) -> float | None:
-    """The multiple of π/2 that ``token`` is, printed to its own decimals; else None."""
+def _snap_angle(token: str) -> tuple[float, int] | None:
+    """The multiple of π/2 that ``token`` is, printed to its own decimals, and those
+    decimals; else None."""
     t = token.strip()
     if "e" in t.lower() or "." not in t:
         return None
@@ -104,7 +105,7 @@ def _snap_angle(token: str) -> float | None:
     exact = k * (np.pi / 2)
     if k == 0 or exact == v or decimals > 15:
         return None
-    return exact if float(f"{exact:.{decimals}f}") == v else None
+    return (exact, decimals) if float(f"{exact:.{decimals}f}") == v else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,17 +135,6 @@ class UrdfChain:
         if not self.rounding.count:
             return self
         return urdf_chain(self.path, base=self.base, tip=self.tip, as_written=True)
-
-    def pin_q(self, q: np.ndarray) -> np.ndarray:
-        """pinocchio's configuration vector for joint values ``q`` (rad / m)."""
-        out = np.empty(self.model.nq)
-        for k, jid in enumerate(range(1, self.model.njoints)):
-            j = self.model.joints[jid]
-            if j.nq == 2:  # continuous: cos, sin
-                out[j.idx_q : j.idx_q + 2] = (np.cos(q[k]), np.sin(q[k]))
-            else:
-                out[j.idx_q] = q[k]
-        return out
 
     def local_axes(self) -> np.ndarray:
         """Each joint's unit axis in its own frame (n, 3), from pinocchio's joint model."""
@@ -293,13 +283,12 @@ def read_urdf(path: str | os.PathLike[str]) -> UrdfText:
             for t, s in zip(toks, snapped, strict=True):
                 if s is not None:
                     count += 1
-                    largest = max(largest, abs(s - float(t)))
-                    dec = len(t.split(".", 1)[1])
-                    fewest = dec if fewest is None else min(fewest, dec)
+                    largest = max(largest, abs(s[0] - float(t)))
+                    fewest = s[1] if fewest is None else min(fewest, s[1])
             o.set(
                 "rpy",
                 " ".join(
-                    repr(s) if s is not None else t for t, s in zip(toks, snapped, strict=True)
+                    repr(s[0]) if s is not None else t for t, s in zip(toks, snapped, strict=True)
                 ),
             )
     snapped_text = ET.tostring(root, encoding="unicode") if count else text

@@ -506,9 +506,7 @@ def handeye_from_inputs(
     if joints is not None and len(res.excluded) >= 2:
         hint = kinematic_error_hint(joints, [e.id for e in res.excluded])
         if hint:
-            import dataclasses as dc
-
-            res = dc.replace(res, warnings=(*res.warnings, hint))
+            res = replace(res, warnings=(*res.warnings, hint))
     return HandEyeRun(res, st.stations, st.dropped, st.inputs)
 
 
@@ -612,9 +610,8 @@ def kinematic_error_hint(joints: str | os.PathLike[str], excluded: Sequence[str]
     if log.ids is None:
         return None
     Q = np.asarray(log.q, float).reshape(len(log.ids), -1)
-    dev = np.abs(Q - np.median(Q, axis=0))
-    moved = dev > 0.01
-    if (moved.sum(axis=1) <= 1).mean() < 0.6:
+    dev, moved, sweeps = _sweep_pattern(Q)
+    if not sweeps:
         return None  # not sweeps: no pattern to read
     where = {i: k for k, i in enumerate(log.ids)}
     ks = [where[i] for i in excluded if i in where]
@@ -717,23 +714,22 @@ def _stream_sigma(
     """The result with 1σ that survive a stream's errors correlated in time and its clock:
     each validated σ becomes sqrt(max(validated, drift bootstrap)² + (offset effect)²)
     (:func:`calibkit.posestream.stream_uncertainty`)."""
-    import dataclasses as dc
-
     import numpy as np
 
     from calibkit.handeye import OPENCV_METHODS
     from calibkit.posestream import stream_uncertainty
 
-    used = set(res.station_ids)
-    kept = dc.replace(ss, stations=tuple(s for s in ss.stations if s.id in used))
+    used = set(res.station_ids)  # the stations the solve kept, with their time spans
+    pairs = [(s, sp) for s, sp in zip(ss.stations, ss.spans_s, strict=True) if s.id in used]
+    kept = replace(ss, stations=tuple(s for s, _ in pairs), spans_s=tuple(sp for _, sp in pairs))
     method = res.method if res.method in ("azb", "lsq", "tsai", *OPENCV_METHODS) else "azb"
     unc = stream_uncertainty(setup, tr, Tr, tc, Tc, kept, res.camera_pose.T, method=method)
 
-    def combine(valid: Any, stated: Any, block: Any, off: Any) -> tuple[float, ...] | None:
+    def combine(valid: Any, stated: Any, drift: Any, off: Any) -> tuple[float, ...] | None:
         base = valid if valid is not None else stated
         if base is None:
             return None
-        v = np.sqrt(np.maximum(np.asarray(base), np.asarray(block)) ** 2 + np.asarray(off) ** 2)
+        v = np.sqrt(np.maximum(np.asarray(base), np.asarray(drift)) ** 2 + np.asarray(off) ** 2)
         return tuple(float(x) for x in v)
 
     t = combine(
@@ -748,8 +744,8 @@ def _stream_sigma(
         unc.drift_rotation_deg,
         unc.offset_rotation_deg,
     )
-    res = dc.replace(res, std_validated_translation_mm=t, std_validated_rotation_deg=r)
-    return res, dc.replace(ss, uncertainty=unc)
+    res = replace(res, std_validated_translation_mm=t, std_validated_rotation_deg=r)
+    return res, replace(ss, uncertainty=unc)
 
 
 @dataclass(frozen=True, eq=False)
@@ -1285,6 +1281,16 @@ def calibrate_kinematics_from_files(
     r = load_robot(robot)
     log = read_joints_csv(Path(joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints])
     log = replace(log, q=r.table.table_joints(log.q))
+    if (test_joints is None) != (test_target_poses is None):
+        raise InputError("a test session needs both --test-joints and --test-target-poses")
+    test_set = None
+    if test_joints is not None and test_target_poses is not None:  # read before the work
+        tlog = read_joints_csv(
+            Path(test_joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints]
+        )
+        tlog = replace(tlog, q=r.table.table_joints(tlog.q))
+        ttp = read_poses_csv(test_target_poses, name="T_cam_target")
+        test_set = _paired_by_id(tlog, ttp, "the test session", 3, str(test_joints))[:2]
     if (target_poses is None) == (images is None):
         raise InputError(
             "give the board poses as --target-poses, or --images with --camera and --target"
@@ -1304,17 +1310,9 @@ def calibrate_kinematics_from_files(
     else:
         assert target_poses is not None
         tp = read_poses_csv(target_poses, name="T_cam_target")
-    if log.ids is None or tp.ids is None:
-        raise InputError(
-            "kinematic calibration pairs joints and board poses by id: both files need an id column"
-        )
-    where = {i: k for k, i in enumerate(tp.ids)}
-    pairs = [(k, where[i]) for k, i in enumerate(log.ids) if i in where]
-    if len(pairs) < 12:
-        raise InputError(
-            f"{len(pairs)} stations have both joint values and a board pose; kinematic calibration needs "
-            "at least 12 (30-50 recommended)"
-        )
+    Q, N, ids = _paired_by_id(log, tp, "kinematic calibration", 12, None)
+    assert log.ids is not None and tp.ids is not None
+    where = set(tp.ids)
     joint_ids = set(log.ids)
     for what, lone in (
         ("board pose(s) have no joint values", [i for i in tp.ids if i not in joint_ids]),
@@ -1329,39 +1327,59 @@ def calibrate_kinematics_from_files(
             warnings.warn(
                 f"{len(lone)} {what} and are left out (ids {shown})", CalibkitWarning, stacklevel=2
             )
-    Q = log.q[[a for a, _ in pairs]]
-    N = np.asarray(tp.T)[[b for _, b in pairs]]
-    ids = tuple(log.ids[a] for a, _ in pairs)
     r.check_joints(Q)
     _warn_if_sweeps(Q)
     X0, Z0 = nominal_handeye(r, Q, N, setup)
     res = calibrate_kinematics(setup, r.table, Q, N, X0, Z0, params=params or DELTA_NAMES)
     held = heldout_errors(setup, r.table, Q, N, X0, Z0, folds=folds) if folds >= 2 else None
     test = None
-    if (test_joints is None) != (test_target_poses is None):
-        raise InputError("a test session needs both --test-joints and --test-target-poses")
-    if test_joints is not None and test_target_poses is not None:
+    if test_set is not None:
         from calibkit.kincal import session_errors
 
-        tlog = read_joints_csv(
-            Path(test_joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints]
-        )
-        ttp = read_poses_csv(test_target_poses, name="T_cam_target")
-        if tlog.ids is None or ttp.ids is None:
-            raise InputError(
-                "the test session pairs joints and board poses by id: both files need an id column"
-            )
-        tw = {i: k for k, i in enumerate(ttp.ids)}
-        tp_ = [(k, tw[i]) for k, i in enumerate(tlog.ids) if i in tw]
-        if len(tp_) < 3:
-            raise InputError(
-                f"{test_joints}: {len(tp_)} test stations have both joint values and a board pose; need 3"
-            )
-        Qt = r.table.table_joints(tlog.q)[[a for a, _ in tp_]]
-        Nt = np.asarray(ttp.T)[[b for _, b in tp_]]
+        Qt, Nt = test_set
         nom, cal = session_errors(setup, r.table, res, X0, Qt, Nt)
-        test = (nom, cal, len(tp_))
+        test = (nom, cal, len(Qt))
     return KinematicRun(r, ids, (X0, Z0), res, held, test)
+
+
+def _paired_by_id(
+    log: Any, poses: Any, what: str, need: int, source: str | None
+) -> tuple[Any, Any, tuple[str, ...]]:
+    """Joint values (table units) and board poses of the stations in both ``log`` and
+    ``poses`` (paired by id): (Q, N, ids); at least ``need`` of them."""
+    import numpy as np
+
+    if log.ids is None or poses.ids is None:
+        raise InputError(f"{what} pairs joints and board poses by id: both files need an id column")
+    where = {i: k for k, i in enumerate(poses.ids)}
+    pairs = [(k, where[i]) for k, i in enumerate(log.ids) if i in where]
+    if len(pairs) < need:
+        pre = f"{source}: " if source else ""
+        hint = " (30-50 recommended)" if need >= 12 else ""
+        raise InputError(
+            f"{pre}{len(pairs)} stations have both joint values and a board pose; {what} needs "
+            f"at least {need}{hint}"
+        )
+    Q = log.q[[a for a, _ in pairs]]
+    N = np.asarray(poses.T)[[b for _, b in pairs]]
+    return Q, N, tuple(log.ids[a] for a, _ in pairs)
+
+
+#: Joint excursion (rad / m) from the median configuration that counts as moving a joint.
+SWEEP_MOVE = 0.01
+#: Share of stations moving one joint at most above which the stations are sweeps.
+SWEEP_SHARE = 0.6
+
+
+def _sweep_pattern(Q: Any) -> tuple[Any, Any, bool]:
+    """Each station's joint excursions from the median configuration (n, joints), which
+    of them move (more than :data:`SWEEP_MOVE`), and whether the stations are single-joint
+    sweeps (at least :data:`SWEEP_SHARE` of them move one joint at most)."""
+    import numpy as np
+
+    dev = np.abs(Q - np.median(Q, axis=0))
+    moved = dev > SWEEP_MOVE
+    return dev, moved, bool((moved.sum(axis=1) <= 1).mean() >= SWEEP_SHARE)
 
 
 def _warn_if_sweeps(Q: Any) -> None:
@@ -1370,13 +1388,11 @@ def _warn_if_sweeps(Q: Any) -> None:
     53 % of the error removed in-session, 4 % on a second session)."""
     import warnings
 
-    import numpy as np
-
     from calibkit.errors import CalibkitWarning
 
-    moved = np.abs(Q - np.median(Q, axis=0)) > 0.01
-    single = int((moved.sum(axis=1) <= 1).sum())
-    if single >= 0.6 * len(Q):
+    _, moved, sweeps = _sweep_pattern(Q)
+    if sweeps:
+        single = int((moved.sum(axis=1) <= 1).sum())
         warnings.warn(
             f"{single} of {len(Q)} stations move one joint only from a common configuration "
             "(single-joint sweeps): joints are never excited together, so errors that show only "

@@ -31,20 +31,7 @@ def data(tmp_path_factory: pytest.TempPathFactory) -> Path:
         assert code == 0, (args, err)
 
     ok("synth", "handeye", "--setup", "eye-in-hand", "--out", str(root / "he"), "--seed", "5")
-    he = root / "he"
-    ok(
-        "handeye",
-        "--setup",
-        "eye-in-hand",
-        "--method",
-        "tsai",
-        "--robot-poses",
-        str(he / "robot_poses.csv"),
-        "--target-poses",
-        str(he / "target_poses.csv"),
-        "-o",
-        str(root / "he.yaml"),
-    )
+    ok(*_commands(root)["handeye"](str(root / "he.yaml")))  # the result verify and export read
     ok("synth", "scene", "--out", str(root / "scene"), "--frames", "2", "--objects", "2")
     (root / "joints.csv").write_text("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg\n0,10,20,0,30,0\n")
     return root

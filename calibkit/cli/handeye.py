@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -276,9 +277,9 @@ def handeye_stream(
         "clock_offset_estimated": ss.estimated,
         "rate_correlation": None if not ss.estimated else ss.correlation,
         "mode": mode,
-        "note": "t_robot = t_camera + clock_offset_s; the validated 1σ include a jackknife "
-        "over time blocks of stations (drift shared by neighbouring stations) and the "
-        "clock offset's σ",
+        "note": "t_robot = t_camera + clock_offset_s; the validated 1σ include the spread "
+        "under a white + random-walk board-pose error fitted to the residuals (drift shared "
+        "by neighbouring stations) and the clock offset's σ",
         **(unc.to_dict() if unc is not None else {}),
     }
     with plan.writing() as outs:
@@ -289,11 +290,10 @@ def handeye_stream(
             extra={"stream": stream},
         )
     how = f"estimated (rate correlation {ss.correlation:.2f})" if ss.estimated else "given"
+    off_sigma = unc.offset_sigma_s if unc is not None else None
     sig = (
-        f" ± {1000 * unc.offset_sigma_s:.1f} ms"
-        if unc is not None
-        and unc.offset_sigma_s is not None
-        and unc.offset_sigma_s == unc.offset_sigma_s
+        f" ± {1000 * off_sigma:.1f} ms"
+        if off_sigma is not None and math.isfinite(off_sigma)
         else ""
     )
     obj.summary([f"clock offset t_robot = t_camera {ss.offset_s:+.4f} s{sig} ({how}); {len(ss.stations)} stations ({mode})",

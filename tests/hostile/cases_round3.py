@@ -274,16 +274,20 @@ def _labels(d: Path, b: Base, line: str) -> list[str]:
     lab.mkdir()
     for p in sorted((b.scene / "labels").glob("*.txt")):
         (lab / p.name).write_text(line + "\n")
+    return [*_localize(d, b, lab), "--min-confidence", "0.5"]
+
+
+def _localize(d: Path, b: Base, boxes: Path) -> list[str]:
+    """``calibkit localize`` on the baseline scene with ``boxes``."""
+    scene = b.scene
     return [
         "localize",
         "--camera",
-        str(b.scene / "camera.yaml"),
+        str(scene / "camera.yaml"),
         "--depth",
-        str(b.scene / "depth"),
+        str(scene / "depth"),
         "--boxes",
-        str(lab),
-        "--min-confidence",
-        "0.5",
+        str(boxes),
         "-o",
         str(d / "p.csv"),
     ]
@@ -308,17 +312,7 @@ add(
 def _boxes(d: Path, b: Base, row: str) -> list[str]:
     frame = sorted(p.stem for p in (b.scene / "depth").glob("*.png"))[0]
     p = write(d, "boxes.csv", f"frame,class,x0,y0,x1,y1,conf\n{frame},{row}\n")
-    return [
-        "localize",
-        "--camera",
-        str(b.scene / "camera.yaml"),
-        "--depth",
-        str(b.scene / "depth"),
-        "--boxes",
-        str(p),
-        "-o",
-        str(d / "p.csv"),
-    ]
+    return _localize(d, b, p)
 
 
 add(
