@@ -359,6 +359,17 @@ def nearest_rotation(M: npt.ArrayLike) -> np.ndarray:
     return U @ D @ Vt
 
 
+def rigid_fit(a: npt.ArrayLike, b: npt.ArrayLike) -> np.ndarray:
+    """``T`` (4, 4) minimising Σ‖b − (R a + t)‖² over rotations (Kabsch): points ``a``
+    (n, 3) in one frame, the same points ``b`` (n, 3) in another; ``T`` maps a's frame
+    into b's."""
+    a = np.asarray(a, dtype=float).reshape(-1, 3)
+    b = np.asarray(b, dtype=float).reshape(-1, 3)
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    R = nearest_rotation((b - cb).T @ (a - ca))
+    return make_transform(R, cb - R @ ca)
+
+
 # --------------------------------------------------------------------------- conversions
 
 

@@ -45,6 +45,7 @@ __all__ = [
     "FORMULA_START",
     "OutputSet",
     "PoseTable",
+    "PositionTable",
     "atomic_dir",
     "atomic_outputs",
     "atomic_path",
@@ -58,6 +59,7 @@ __all__ = [
     "provenance_line",
     "read_csv_table",
     "read_poses_csv",
+    "read_positions_csv",
     "read_yaml",
     "to_builtin",
     "write_poses_csv",
@@ -643,6 +645,62 @@ def read_poses_csv(
             f"found: {', '.join(header)}"
         )
     return PoseTable(T=T, ids=ids, name=name, source=src)
+
+
+@dataclass(frozen=True)
+class PositionTable:
+    """Measured 3-D points, one per station: ``P`` (n, 3) m, ``ids`` (joins them to a
+    joint log), the frame they are in (``name``, e.g. ``p_tracker``)."""
+
+    P: np.ndarray
+    ids: tuple[str, ...]
+    name: str = "p"
+    source: str = field(default="", compare=False)
+
+    def __len__(self) -> int:
+        return int(self.P.shape[0])
+
+
+#: Farthest a measured position may be from its instrument (m): laser trackers reach ~80 m.
+MAX_POSITION_M = 100.0
+
+
+def read_positions_csv(
+    path: str | os.PathLike[str], *, unit: str | None = None, name: str = "p_tracker"
+) -> PositionTable:
+    """A point per station (a laser tracker's reflector, a mocap marker): columns ``id``
+    and ``x_mm,y_mm,z_mm`` (or ``x_m…``, ``x_cm…``; unlabelled ``x,y,z`` with ``unit``).
+    Every id unique and non-empty, every cell a finite number; values beyond
+    :data:`MAX_POSITION_M` are refused as millimetres in metre columns."""
+    if unit is not None and unit not in LENGTH_UNITS_M:
+        raise InputError(f"unknown length unit {unit!r}; use one of {', '.join(LENGTH_UNITS_M)}")
+    table = read_csv_table(path)
+    src = table.source
+    if not table.rows:
+        raise InputError(f"{src}: no position rows under the header")
+    if "id" not in table.header:
+        raise InputError(
+            f"{src}: an id column is needed (it pairs each position with its joint row); "
+            f"found: {', '.join(table.header)}"
+        )
+    cols, scale = _translation_columns(table.header, unit, src)
+    ids = tuple(table.column("id"))
+    seen: dict[str, int] = {}
+    for i, line in zip(ids, table.lines, strict=True):
+        if not i:
+            raise InputError(f"{src}: line {line}: empty id")
+        if i in seen:
+            raise InputError(f"{src}: line {line}: id {i!r} repeats line {seen[i]}")
+        seen[i] = line
+    P = table.floats(cols) * scale
+    far = np.nonzero(np.linalg.norm(P, axis=1) > MAX_POSITION_M)[0]
+    if len(far):
+        k = int(far[0])
+        raise InputError(
+            f"{src}: line {table.lines[k]}: a position {np.linalg.norm(P[k]):.4g} m from the "
+            f"instrument; these look like millimetres (name the columns x_mm,y_mm,z_mm)"
+        )
+    return PositionTable(P, ids, name, src)
 
 
 POSE_FORMS = ("quat", "matrix", "euler")

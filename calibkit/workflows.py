@@ -1252,6 +1252,8 @@ class KinematicRun:
     #: a second session's board-position RMS (mm), nominal and calibrated table, and its
     #: station count (None without --test-joints)
     test_session_mm: tuple[float, float, int] | None = None
+    #: held-out RMS (mm) with each fold a region of joint space (kincal.cluster_folds)
+    heldout_cluster_mm: tuple[float, float] | None = None
 
 
 def calibrate_kinematics_from_files(
@@ -1259,79 +1261,81 @@ def calibrate_kinematics_from_files(
     joints: str | os.PathLike[str],
     target_poses: str | os.PathLike[str] | None = None,
     *,
-    setup: str,
+    setup: str | None,
     images: Any = None,
     camera: Any = None,
     target: Any = None,
+    positions: str | os.PathLike[str] | None = None,
+    unit: str | None = None,
     params: Sequence[str] | None = None,
     folds: int = 5,
     test_joints: str | os.PathLike[str] | None = None,
     test_target_poses: str | os.PathLike[str] | None = None,
+    test_positions: str | os.PathLike[str] | None = None,
 ) -> KinematicRun:
     """Joint log + board poses (a pose CSV, or detected in ``images`` with ``camera`` and
     ``target``; matched by id = image stem) → hand-eye with the nominal table, then the
     table's row errors with X and Z (:func:`calibkit.kincal.calibrate_kinematics`) and the
-    k-fold held-out comparison."""
+    k-fold held-out comparisons (by station and by region of joint space). With
+    ``positions`` (a tracker's point per station, :func:`calibkit.io.read_positions_csv`)
+    the setup is ``tracker``: the tool point and the tracker's pose replace X and Z."""
     import numpy as np
 
-    from calibkit.io import read_poses_csv
+    from calibkit.io import read_poses_csv, read_positions_csv
     from calibkit.kincal import DELTA_NAMES, calibrate_kinematics, heldout_errors, nominal_handeye
     from calibkit.kinematics import load_robot, read_joints_csv
 
+    setup = _kinematic_setup(
+        setup, target_poses, images, positions, test_target_poses, test_positions
+    )
+    test_meas = test_positions if setup == "tracker" else test_target_poses
     r = load_robot(robot)
-    log = read_joints_csv(Path(joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints])
+    types = [j.type for j in r.table.joints]
+    log = read_joints_csv(Path(joints), n_joints=r.n_joints, types=types)
     log = replace(log, q=r.table.table_joints(log.q))
-    if (test_joints is None) != (test_target_poses is None):
-        raise InputError("a test session needs both --test-joints and --test-target-poses")
+
+    def measured(path: Any) -> tuple[tuple[str, ...], Any]:
+        if setup == "tracker":
+            pt = read_positions_csv(path, unit=unit)
+            return pt.ids, pt.P
+        tp = read_poses_csv(path, name="T_cam_target")
+        if tp.ids is None:
+            raise InputError(
+                f"{path}: kinematic calibration pairs joints and board poses by id: give an id column"
+            )
+        return tp.ids, np.asarray(tp.T)
+
+    if (test_joints is None) != (test_meas is None):
+        second = "--test-positions" if setup == "tracker" else "--test-target-poses"
+        raise InputError(f"a test session needs both --test-joints and {second}")
     test_set = None
-    if test_joints is not None and test_target_poses is not None:  # read before the work
-        tlog = read_joints_csv(
-            Path(test_joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints]
-        )
+    if test_joints is not None and test_meas is not None:  # read before the work
+        tlog = read_joints_csv(Path(test_joints), n_joints=r.n_joints, types=types)
         tlog = replace(tlog, q=r.table.table_joints(tlog.q))
-        ttp = read_poses_csv(test_target_poses, name="T_cam_target")
-        test_set = _paired_by_id(tlog, ttp, "the test session", 3, str(test_joints))[:2]
-    if (target_poses is None) == (images is None):
-        raise InputError(
-            "give the board poses as --target-poses, or --images with --camera and --target"
-        )
+        test_set = _paired_by_id(
+            tlog, *measured(test_meas), "the test session", 3, str(test_joints)
+        )[:2]
     if images is not None:
         from calibkit.handeye import board_poses_from_images
 
         if camera is None or target is None:
             raise InputError("--images needs --camera and --target")
         bp = board_poses_from_images(images, camera, target)
-        ids_ = tuple(sorted(bp.poses))
-        from calibkit.io import PoseTable
-
-        tp = PoseTable(
-            np.array([bp.poses[i] for i in ids_]).reshape(-1, 4, 4), ids_, "T_cam_target"
-        )
+        m_ids = tuple(sorted(bp.poses))
+        meas = np.array([bp.poses[i] for i in m_ids]).reshape(-1, 4, 4)
     else:
-        assert target_poses is not None
-        tp = read_poses_csv(target_poses, name="T_cam_target")
-    Q, N, ids = _paired_by_id(log, tp, "kinematic calibration", 12, None)
-    assert log.ids is not None and tp.ids is not None
-    where = set(tp.ids)
-    joint_ids = set(log.ids)
-    for what, lone in (
-        ("board pose(s) have no joint values", [i for i in tp.ids if i not in joint_ids]),
-        ("joint row(s) have no board pose", [i for i in log.ids if i not in where]),
-    ):
-        if lone:
-            import warnings
-
-            from calibkit.errors import CalibkitWarning
-
-            shown = ", ".join(lone[:5]) + (", …" if len(lone) > 5 else "")
-            warnings.warn(
-                f"{len(lone)} {what} and are left out (ids {shown})", CalibkitWarning, stacklevel=2
-            )
+        m_ids, meas = measured(positions if setup == "tracker" else target_poses)
+    Q, N, ids = _paired_by_id(log, m_ids, meas, "kinematic calibration", 12, None)
+    assert log.ids is not None
+    _warn_unpaired(log.ids, m_ids, "position" if setup == "tracker" else "board pose")
     r.check_joints(Q)
     _warn_if_sweeps(Q)
     X0, Z0 = nominal_handeye(r, Q, N, setup)
     res = calibrate_kinematics(setup, r.table, Q, N, X0, Z0, params=params or DELTA_NAMES)
-    held = heldout_errors(setup, r.table, Q, N, X0, Z0, folds=folds) if folds >= 2 else None
+    held = held_c = None
+    if folds >= 2:
+        held = heldout_errors(setup, r.table, Q, N, X0, Z0, folds=folds)
+        held_c = heldout_errors(setup, r.table, Q, N, X0, Z0, folds=folds, by="cluster")
     test = None
     if test_set is not None:
         from calibkit.kincal import session_errors
@@ -1339,29 +1343,83 @@ def calibrate_kinematics_from_files(
         Qt, Nt = test_set
         nom, cal = session_errors(setup, r.table, res, X0, Qt, Nt)
         test = (nom, cal, len(Qt))
-    return KinematicRun(r, ids, (X0, Z0), res, held, test)
+    return KinematicRun(r, ids, (X0, Z0), res, held, test, held_c)
+
+
+def _kinematic_setup(
+    setup: str | None,
+    target_poses: Any,
+    images: Any,
+    positions: Any,
+    test_poses: Any,
+    test_positions: Any,
+) -> str:
+    """The setup of a kinematic calibration from what was measured: board poses (as given)
+    or tracker positions (``tracker``); every wrong combination named."""
+    sources = [n for n, v in (("--target-poses", target_poses), ("--images", images), ("--positions", positions)) if v is not None]  # fmt: skip
+    if len(sources) != 1:
+        raise InputError(
+            "give the measurements as --target-poses (board poses), --images with --camera and "
+            "--target, or --positions (a tracker's point per station)"
+            + (f"; got {' and '.join(sources)}" if sources else "")
+        )
+    if positions is not None:
+        if setup not in (None, "tracker"):
+            raise InputError(
+                f"--positions are points measured by a fixed tracker; --setup {setup} is for board poses"
+            )
+        if test_poses is not None:
+            raise InputError("with --positions the test session is --test-positions")
+        return "tracker"
+    if setup is None:
+        raise InputError("board poses need --setup eye-in-hand or eye-to-hand")
+    if test_positions is not None:
+        raise InputError("--test-positions goes with --positions")
+    return setup
+
+
+def _warn_unpaired(joint_ids: Sequence[str], measured_ids: Sequence[str], what: str) -> None:
+    """Measurements without joint values and joint rows without a measurement are named
+    (left out, never dropped silently)."""
+    import warnings
+
+    from calibkit.errors import CalibkitWarning
+
+    where, joints = set(measured_ids), set(joint_ids)
+    for text, lone in (
+        (f"{what}(s) have no joint values", [i for i in measured_ids if i not in joints]),
+        (f"joint row(s) have no {what}", [i for i in joint_ids if i not in where]),
+    ):
+        if lone:
+            shown = ", ".join(lone[:5]) + (", …" if len(lone) > 5 else "")
+            warnings.warn(
+                f"{len(lone)} {text} and are left out (ids {shown})", CalibkitWarning, stacklevel=3
+            )
 
 
 def _paired_by_id(
-    log: Any, poses: Any, what: str, need: int, source: str | None
+    log: Any, ids: Sequence[str], values: Any, what: str, need: int, source: str | None
 ) -> tuple[Any, Any, tuple[str, ...]]:
-    """Joint values (table units) and board poses of the stations in both ``log`` and
-    ``poses`` (paired by id): (Q, N, ids); at least ``need`` of them."""
+    """Joint values (table units) and measurements (board poses or points, ``values``
+    in the order of ``ids``) of the stations in both, paired by id: (Q, N, ids); at least
+    ``need`` of them."""
     import numpy as np
 
-    if log.ids is None or poses.ids is None:
-        raise InputError(f"{what} pairs joints and board poses by id: both files need an id column")
-    where = {i: k for k, i in enumerate(poses.ids)}
+    if log.ids is None:
+        raise InputError(
+            f"{what} pairs joints and measurements by id: the joint log needs an id column"
+        )
+    where = {i: k for k, i in enumerate(ids)}
     pairs = [(k, where[i]) for k, i in enumerate(log.ids) if i in where]
     if len(pairs) < need:
         pre = f"{source}: " if source else ""
         hint = " (30-50 recommended)" if need >= 12 else ""
         raise InputError(
-            f"{pre}{len(pairs)} stations have both joint values and a board pose; {what} needs "
+            f"{pre}{len(pairs)} stations have both joint values and a measurement; {what} needs "
             f"at least {need}{hint}"
         )
     Q = log.q[[a for a, _ in pairs]]
-    N = np.asarray(poses.T)[[b for _, b in pairs]]
+    N = np.asarray(values)[[b for _, b in pairs]]
     return Q, N, tuple(log.ids[a] for a, _ in pairs)
 
 

@@ -380,9 +380,16 @@ Examples:
   calibkit synth handeye --setup eye-to-hand --out data/he2 --stations 30 --regime robot-noise --corrupt 2
   calibkit synth handeye --setup eye-in-hand --images --robot rm65b --camera d435.yaml \
       --target targets/aruco_marker_100mm_4x4_50_id0.yaml --out data/he_img
+  calibkit synth handeye --setup tracker --robot ur5e --kinematic-error typical --stations 40 --out data/lt
 """,
 )
-@click.option("--setup", type=click.Choice(["eye-in-hand", "eye-to-hand"]), required=True)
+@click.option(
+    "--setup",
+    type=click.Choice(["eye-in-hand", "eye-to-hand", "tracker"]),
+    required=True,
+    help="tracker (with --kinematic-error): a laser tracker measures a reflector on the flange, "
+    "one position per station (positions.csv, mm) instead of a board pose.",
+)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path))
 @click.option("--stations", type=click.IntRange(3, 1000), default=15, show_default=True)
 @click.option(
@@ -459,6 +466,10 @@ def synth_handeye(
     from calibkit.synthetic import make_handeye_dataset
 
     rng = np.random.default_rng(seed)
+    if setup == "tracker" and kinematic_error is None:
+        raise InputError(
+            "--setup tracker writes tracker stations of a kinematic calibration: add --kinematic-error and --robot"
+        )
     if kinematic_error is not None:
         if render_images or not robot_name:
             raise InputError(
@@ -470,8 +481,9 @@ def synth_handeye(
         with atomic_dir(out_dir, force=force) as tmp:
             make_kinematic_dataset(tmp, robot, setup, stations, rng, level=kinematic_error,
                                    provenance=obj.provenance([robot_file(robot_name)]))  # fmt: skip
+        meas = "positions.csv (tracker, mm)" if setup == "tracker" else "target_poses.csv"
         obj.summary([f"wrote {stations} stations of {robot.name} with {kinematic_error} kinematic errors to {out_dir} "
-                     "(joints.csv, target_poses.csv, robot_poses.csv from the nominal table; truth in truth.yaml)"])  # fmt: skip
+                     f"(joints.csv, {meas}, robot_poses.csv from the nominal table; truth in truth.yaml)"])  # fmt: skip
         return
     if not render_images:
         extra = [n for n, v in (("--camera", camera_path), ("--target", target_path), ("--robot", robot_name), ("--base-frame", base_frame), ("--tip-frame", tip_frame), ("--distance-m", distance_m)) if v]  # fmt: skip

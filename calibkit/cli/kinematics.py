@@ -429,7 +429,9 @@ def robot_check(
     epilog="\b\nExamples:\n"
     "  calibkit synth handeye --setup eye-in-hand --robot ur5e --kinematic-error typical --stations 40 --out data/kin\n"
     "  calibkit robot calibrate ur5e --joints data/kin/joints.csv --target-poses data/kin/target_poses.csv \\\n"
-    "      --setup eye-in-hand -o ur5e_calibrated.yaml --urdf ur5e_calibrated.urdf",
+    "      --setup eye-in-hand -o ur5e_calibrated.yaml --urdf ur5e_calibrated.urdf\n"
+    "  calibkit synth handeye --setup tracker --robot ur5e --kinematic-error typical --stations 40 --out data/lt\n"
+    "  calibkit robot calibrate ur5e --joints data/lt/joints.csv --positions data/lt/positions.csv -o ur5e_lt.yaml",
 )
 @click.argument("name")
 @robot_frame_options
@@ -452,7 +454,24 @@ def robot_check(
     type=click.Path(dir_okay=False, path_type=Path),
     help="Target spec (with --images).",
 )
-@click.option("--setup", type=click.Choice(["eye-in-hand", "eye-to-hand"]), required=True)
+@click.option(
+    "--positions",
+    "positions_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Instead of board poses: one measured point per station (a laser tracker's reflector on "
+    "the flange; id,x_mm,y_mm,z_mm in the tracker's frame). The point's offset on the flange and "
+    "the tracker's pose are estimated with the table.",
+)
+@click.option(
+    "--unit",
+    type=click.Choice(["m", "mm", "cm"]),
+    help="Length unit of unlabelled x,y,z columns in --positions / --test-positions.",
+)
+@click.option(
+    "--setup",
+    type=click.Choice(["eye-in-hand", "eye-to-hand"]),
+    help="Where the camera is (board poses; not with --positions).",
+)
 @click.option("--params", default="dtheta,dd,da,dalpha", show_default=True,
               help="Which row errors to consider (comma list of dtheta, dd, da, dalpha).")  # fmt: skip
 @click.option("--folds", type=click.IntRange(0, 20), default=5, show_default=True,
@@ -467,16 +486,23 @@ def robot_check(
     type=click.Path(dir_okay=False, path_type=Path),
     help="The second session's board poses (T_cam_target, ids as in --test-joints).",
 )
+@click.option(
+    "--test-positions",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The second session's tracker points (with --positions; ids as in --test-joints).",
+)
 @click.option("-o", "--out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="Corrected robot table (YAML, kind: robot) with the identified errors and their 1σ.")  # fmt: skip
 @click.option("--urdf", "urdf_out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also a URDF of the corrected chain (base → flange).")  # fmt: skip
 @click.pass_obj
-def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, images, camera_path, board_path, setup, params, folds, test_joints, test_target_poses, out, urdf_out) -> None:  # fmt: skip
+def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, images, camera_path, board_path, positions_path, unit, setup, params, folds, test_joints, test_target_poses, test_positions, out, urdf_out) -> None:  # fmt: skip
     """Identify the arm's real DH / modified-DH row errors (joint offset, d, a, α) together
-    with the hand-eye transforms, from joint logs and board poses; only what the stations
-    can identify is reported (the rest is fixed, with the reason); held-out stations show
-    the absolute accuracy with the nominal and the calibrated table."""
+    with the hand-eye transforms, from joint logs and board poses (or with a tracker's
+    point per station, together with the point's offset and the tracker's pose); only what
+    the stations can identify is reported (the rest is fixed, with the reason); held-out
+    stations (every k-th, and whole regions of joint space) show the absolute accuracy with
+    the nominal and the calibrated table."""
     from calibkit.render.files import kinematic_file_document
     from calibkit.render.text import kinematic_lines
     from calibkit.workflows import calibrate_kinematics_from_files
@@ -490,6 +516,8 @@ def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, 
         board_path,
         test_joints,
         test_target_poses,
+        positions_path,
+        test_positions,
     ]
     plan = obj.outputs(inputs)
     plan.file(out, suffixes=(".yaml", ".yml"), what="robot tables")
@@ -497,8 +525,8 @@ def robot_calibrate(obj, name, base_frame, tip_frame, joints_path, target_path, 
     robot = resolve_robot(name, base_frame, tip_frame)
     run = calibrate_kinematics_from_files(
         robot, joints_path, target_path, setup=setup, images=images, camera=camera_path, target=board_path,
-        params=_param_list(params), folds=folds, test_joints=test_joints,
-        test_target_poses=test_target_poses,
+        positions=positions_path, unit=unit, params=_param_list(params), folds=folds,
+        test_joints=test_joints, test_target_poses=test_target_poses, test_positions=test_positions,
     )  # fmt: skip
     from calibkit.io import dump_yaml
 

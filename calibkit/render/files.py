@@ -219,24 +219,36 @@ def kinematic_file_document(
             "quaternion_xyzw": quat_xyzw_from_matrix(T[:3, :3]).tolist(),
         }
 
-    xn, zn = (
-        ("T_ee_cam", "T_base_target")
-        if res.setup == "eye-in-hand"
-        else ("T_base_cam", "T_ee_target")
-    )
+    xn, zn = {
+        "eye-in-hand": ("T_ee_cam", "T_base_target"),
+        "eye-to-hand": ("T_base_cam", "T_ee_target"),
+        "tracker": ("T_ee_tool", "T_tracker_base"),
+    }[res.setup]
+    tracker = res.setup == "tracker"
+
+    def rms(v: tuple[float, float]) -> dict[str, object]:
+        return {"translation_mm": v[0], "rotation_deg": None if tracker else v[1]}
+
+    def held(v: tuple[float, float] | None) -> dict[str, float] | None:
+        if v is None or not np.isfinite(v[0]):
+            return None
+        return {"nominal_table": v[0], "calibrated_table": v[1]}
+
     doc["calibration"] = {
-        "method": "calibkit kinematic calibration: row errors identified with X and Z (errors-in-variables "
-        "Gauss-Newton on board poses), identifiability by Gram-Schmidt on the Jacobian",
+        "method": "calibkit kinematic calibration: row errors identified with "
+        + ("the tool point and the tracker pose (Gauss-Newton on tracker positions)" if tracker else
+           "X and Z (errors-in-variables Gauss-Newton on board poses)")
+        + ", identifiability by Gram-Schmidt on the Jacobian",
         "nominal_table": run.robot.name,
         "setup": res.setup,
         "stations": list(run.ids),
         "identified": ident,
         "fixed": dict(res.fixed),
         "condition_number": res.condition,
-        "residual_rms_nominal": {"translation_mm": res.rms_nominal[0], "rotation_deg": res.rms_nominal[1]},
-        "residual_rms_calibrated": {"translation_mm": res.rms_calibrated[0], "rotation_deg": res.rms_calibrated[1]},
-        "heldout_board_position_rms_mm": None if run.heldout_mm is None else
-        {"nominal_table": run.heldout_mm[0], "calibrated_table": run.heldout_mm[1]},
+        "residual_rms_nominal": rms(res.rms_nominal),
+        "residual_rms_calibrated": rms(res.rms_calibrated),
+        "heldout_board_position_rms_mm": held(run.heldout_mm),
+        "heldout_by_joint_region_rms_mm": held(run.heldout_cluster_mm),
         "test_session_board_position_rms_mm": None if run.test_session_mm is None else
         {"nominal_table": run.test_session_mm[0], "calibrated_table": run.test_session_mm[1],
          "stations": run.test_session_mm[2]},

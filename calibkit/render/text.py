@@ -280,10 +280,19 @@ def kinematic_lines(run: KinematicRun, *, out: Where, urdf: Where | None = None)
     import numpy as np
 
     res = run.result
+    tracker = res.setup == "tracker"
+    with_what = "the tool point and the tracker pose" if tracker else "X and Z"
     lines = [
         f"{run.robot.name}, {res.setup}: {len(run.ids)} stations; {len(res.deltas)} row errors identified "
-        f"with X and Z (condition {res.condition:.0f}), {len(res.fixed)} fixed"
+        f"with {with_what} (condition {res.condition:.0f}), {len(res.fixed)} fixed"
     ]
+    if tracker:
+        lines.append(
+            "  tool point on the flange: "
+            + ", ".join(f"{1000 * v:.3f}" for v in res.X[:3, 3])
+            + " mm; tracker 1σ "
+            + f"{res.noise['sigma_position_mm']:.3f} mm"
+        )
     for k, v in res.deltas.items():
         ang = k.endswith(("dtheta", "dalpha"))
         f, u = (float(np.degrees(1.0)), "deg") if ang else (1000.0, "mm")
@@ -299,19 +308,28 @@ def kinematic_lines(run: KinematicRun, *, out: Where, urdf: Where | None = None)
             else ": the nominal table fits these stations (no significant kinematic error)"
         )
     )
+
+    def rms(v: tuple[float, float]) -> str:
+        return f"{v[0]:.2f} mm" + ("" if tracker else f" / {v[1]:.3f} deg")
+
     lines.append(
-        f"  station residual RMS: nominal table {res.rms_nominal[0]:.2f} mm / {res.rms_nominal[1]:.3f} deg -> "
-        f"calibrated {res.rms_calibrated[0]:.2f} mm / {res.rms_calibrated[1]:.3f} deg"
+        f"  station residual RMS: nominal table {rms(res.rms_nominal)} -> calibrated {rms(res.rms_calibrated)}"
     )
-    if run.heldout_mm is not None:
-        lines.append(
-            f"  held-out board position RMS: nominal table (hand-eye only) {run.heldout_mm[0]:.2f} mm -> "
-            f"calibrated {run.heldout_mm[1]:.2f} mm"
-        )
+    what = "point" if tracker else "board position"
+    ref = "tool point and tracker pose only" if tracker else "hand-eye only"
+    for label, held in (
+        ("every k-th station", run.heldout_mm),
+        ("whole regions of joint space", run.heldout_cluster_mm),
+    ):
+        if held is not None and np.isfinite(held[0]):
+            lines.append(
+                f"  held-out {what} RMS ({label}): nominal table ({ref}) {held[0]:.2f} mm -> "
+                f"calibrated {held[1]:.2f} mm"
+            )
     if run.test_session_mm is not None:
         nom, cal, n = run.test_session_mm
         lines.append(
-            f"  second session ({n} stations): board position RMS nominal table {nom:.2f} mm -> "
+            f"  second session ({n} stations): {what} RMS nominal table {nom:.2f} mm -> "
             f"calibrated {cal:.2f} mm ({100 * (1 - cal / nom):.0f} % of the error removed)"
         )
     lines += [f"  WARNING: {w}" for w in res.warnings]

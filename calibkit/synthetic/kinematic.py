@@ -43,9 +43,14 @@ def synth_kinematic_stations(
     board_noise: tuple[float, float] = (0.05, 0.3),
     encoder_noise_deg: float = 0.005,
     reach: float = 0.6,
+    tracker_noise_mm: float = 0.03,
 ) -> dict[str, Any]:
     """Returns ``Q`` (n, n_joints, rad/m, as reported), ``N`` (n, 4, 4) T_cam_target,
-    ``delta`` (n_joints, 4) the true Δθ, Δd, Δa, Δα, ``X``, ``Z``, ``Q_true``."""
+    ``delta`` (n_joints, 4) the true Δθ, Δd, Δa, Δα, ``X``, ``Z``, ``Q_true``. With
+    ``setup="tracker"``: ``P`` (n, 3) a reflector on the flange measured by a laser tracker
+    (m, tracker frame, isotropic noise ``tracker_noise_mm`` 1σ), ``X`` ``T_ee_tool`` (a
+    random offset of 50–150 mm, mostly along the flange's z), ``Z`` ``T_tracker_base`` (the
+    tracker 2–4 m from the base, random heading)."""
     from calibkit.kincal import fk_with_deltas
 
     if level not in KINEMATIC_ERROR_LEVELS:
@@ -63,6 +68,20 @@ def synth_kinematic_stations(
     mid, half = (lo + hi) / 2, reach * (hi - lo) / 2
     Q_true = mid + rng.uniform(-1, 1, (n_stations, nj)) * half
     M = fk_with_deltas(table, delta, Q_true)
+    types = np.array([j.type == "revolute" for j in table.joints])
+    Q = Q_true + rng.normal(0, np.radians(encoder_noise_deg), Q_true.shape) * types
+    if setup == "tracker":
+        tool = np.array([*rng.uniform(-0.03, 0.03, 2), rng.uniform(0.05, 0.15)])
+        X = make_transform(np.eye(3), tool)
+        yaw = rng.uniform(-np.pi, np.pi)
+        d = rng.uniform(2.0, 4.0)
+        Z = make_transform(
+            matrix_from_rotvec([rng.normal(0, 0.02), rng.normal(0, 0.02), yaw]),
+            [d * np.cos(yaw + np.pi), d * np.sin(yaw + np.pi), rng.uniform(-0.5, 0.2)],
+        )
+        P = (Z[:3, :3] @ (M[:, :3, :3] @ tool + M[:, :3, 3]).T).T + Z[:3, 3]
+        P = P + rng.normal(0, 1e-3 * tracker_noise_mm, P.shape)
+        return {"Q": Q, "Q_true": Q_true, "P": P, "delta": delta, "X": X, "Z": Z, "setup": setup}
     X, Z = (
         default_handeye_XZ(setup)
         if setup == "eye-in-hand"
@@ -75,8 +94,6 @@ def synth_kinematic_stations(
     for k in range(n_stations):
         D = make_transform(matrix_from_rotvec(rng.normal(0, sr, 3)), rng.normal(0, st, 3))
         N[k] = N[k] @ D
-    types = np.array([j.type == "revolute" for j in table.joints])
-    Q = Q_true + rng.normal(0, np.radians(encoder_noise_deg), Q_true.shape) * types
     return {"Q": Q, "Q_true": Q_true, "N": N, "delta": delta, "X": X, "Z": Z, "setup": setup}
 
 
@@ -91,7 +108,8 @@ def make_kinematic_dataset(
     provenance: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Write ``joints.csv`` (q1_deg…, as the encoders report them), ``target_poses.csv``
-    (T_cam_target), ``robot_poses.csv`` (the NOMINAL table's FK of the reported joints —
+    (T_cam_target; for ``setup="tracker"`` ``positions.csv``, the reflector in the
+    tracker frame, mm), ``robot_poses.csv`` (the NOMINAL table's FK of the reported joints —
     what a controller reports) and ``truth.yaml`` (X, Z, the true row errors in deg / mm)
     into the folder ``out``; returns the truth."""
     from pathlib import Path
@@ -114,7 +132,13 @@ def make_kinematic_dataset(
         ]
         rows.append([ids[k], *(f"{v:.9f}" for v in vals)])
     (d / "joints.csv").write_text(csv_text(["id", *cols], rows, lineterminator="\n"))
-    write_poses_csv(d / "target_poses.csv", PoseTable(s["N"], ids, "T_cam_target"))
+    if setup == "tracker":
+        pts = [[ids[k], *(f"{1000 * v:.6f}" for v in s["P"][k])] for k in range(n_stations)]
+        (d / "positions.csv").write_text(
+            csv_text(["id", "x_mm", "y_mm", "z_mm"], pts, lineterminator="\n")
+        )
+    else:
+        write_poses_csv(d / "target_poses.csv", PoseTable(s["N"], ids, "T_cam_target"))
     write_poses_csv(
         d / "robot_poses.csv",
         PoseTable(robot.fk_many(s["Q"], check_limits=False), ids, "T_base_ee"),
@@ -129,13 +153,15 @@ def make_kinematic_dataset(
 
     truth = {
         "kind": "kinematic_truth", "robot": robot.name, "setup": setup, "level": level,
-        "X": tf(s["X"]), "Z": tf(s["Z"]),
+        **({"T_ee_tool": tf(s["X"]), "T_tracker_base": tf(s["Z"])} if setup == "tracker"
+           else {"X": tf(s["X"]), "Z": tf(s["Z"])}),
         "row_errors": {
             j.name: {"dtheta_deg": float(np.degrees(s["delta"][i, 0])), "dd_mm": float(1000 * s["delta"][i, 1]),
                      "da_mm": float(1000 * s["delta"][i, 2]), "dalpha_deg": float(np.degrees(s["delta"][i, 3]))}
             for i, j in enumerate(robot.table.joints)
         },
-        "noise": {"board_deg": 0.05, "board_mm": 0.3, "encoder_deg": 0.005},
+        "noise": {"tracker_mm": 0.03, "encoder_deg": 0.005} if setup == "tracker"
+        else {"board_deg": 0.05, "board_mm": 0.3, "encoder_deg": 0.005},
         **(provenance or {}),
     }  # fmt: skip
     assert nj == s["delta"].shape[0]
