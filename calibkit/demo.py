@@ -215,6 +215,11 @@ def stage_localize(*, out_dir: Path, seed: int, ctx: DemoContext) -> str:
     )
 
 
+#: The demo's requirement on its own estimator (a fruit gripper's tolerance): RMSE per
+#: axis in the base frame, mm, for the sphere fit through the calibrated chain.
+DEMO_LIMIT_MM = {"x": 5.0, "y": 5.0, "z": 5.0}
+
+
 def stage_report(*, out_dir: Path, seed: int, ctx: DemoContext) -> str:
     """The error report of the localisation stage: per method and occlusion level."""
     from calibkit.io import atomic_dir
@@ -224,7 +229,15 @@ def stage_report(*, out_dir: Path, seed: int, ctx: DemoContext) -> str:
     data = ctx.errors
     if data is None:
         raise RuntimeError("the report stage needs the localisation stage first")
-    summary = error_report(data, by=["method", "occlusion"], object_size_mm=75.0, seed=seed)
+    from dataclasses import replace
+
+    # the demo works in a temporary folder renamed at the end: name the data as it will be
+    data = replace(data, source="../scene_data")
+    summary = error_report(
+        data, by=["method", "occlusion"], object_size_mm=75.0, seed=seed,
+        limits_mm={"rmse": dict(DEMO_LIMIT_MM)}, verdict_by=["method"],
+        verdict_where={"method": "sphere"},
+    )  # fmt: skip
     with atomic_dir(out_dir / "report") as tmp:
         write_error_report(
             summary,
@@ -237,7 +250,8 @@ def stage_report(*, out_dir: Path, seed: int, ctx: DemoContext) -> str:
 
     ctx.metrics = grouped_rows(t, ["method"], ["method", "occlusion"])
     ctx.report = out_dir / "report" / "report.html"
-    return f"{len(t)} metric rows, 4 plots; {ctx.report}"
+    verdict = "PASS" if summary.passed else "FAIL"
+    return f"{len(t)} metric rows, 4 plots; {ctx.report}; verdict {verdict} (sphere RMSE ≤ 5 mm per axis)"
 
 
 def stage_fusion(*, out_dir: Path, seed: int, ctx: DemoContext) -> str:

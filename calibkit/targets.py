@@ -492,6 +492,34 @@ def load_target(path: str | os.PathLike[str]) -> TargetSpec:
 # --------------------------------------------------------------------------- rendering
 
 
+#: Paper sizes (mm, portrait) a board page is printed on, smallest first per series.
+PAPER_SIZES_MM = {
+    "ISO": (("A4", 210.0, 297.0), ("A3", 297.0, 420.0), ("A2", 420.0, 594.0),
+            ("A1", 594.0, 841.0), ("A0", 841.0, 1189.0)),
+    "US": (("Letter", 215.9, 279.4), ("Tabloid", 279.4, 431.8), ("ARCH C", 457.2, 609.6),
+           ("ARCH D", 609.6, 914.4), ("ARCH E", 914.4, 1219.2)),
+}  # fmt: skip
+
+
+def paper_for(width_mm: float, height_mm: float) -> str:
+    """The smallest ISO and US paper a page of this size fits on at 100 %, with the
+    orientation ("A3 landscape or Tabloid landscape"), or what to do when none does."""
+    names = []
+    for series in PAPER_SIZES_MM.values():
+        for name, a, b in series:
+            orient = next(
+                (o for o, pw, ph in (("portrait", a, b), ("landscape", b, a))
+                 if width_mm <= pw + 1e-6 and height_mm <= ph + 1e-6),
+                None,
+            )  # fmt: skip
+            if orient:
+                names.append(f"{name} {orient}")
+                break
+    if not names:
+        return "no common paper (larger than A0): print on a plotter or as tiles, or choose a smaller board"
+    return " or ".join(names)
+
+
 def render_target(
     spec: TargetSpec, path: str | os.PathLike[str], *, dpi: int = 300, margin_m: float = 0.015
 ) -> dict[str, Any]:

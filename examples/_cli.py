@@ -12,7 +12,24 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
+
+def _require_calibkit() -> None:
+    """Stop in one line when this Python lacks calibkit (the system Python, a venv not
+    activated): the examples run the installed ``calibkit`` and read its files."""
+    from importlib.util import find_spec
+
+    missing = [m for m in ("numpy", "yaml", "calibkit") if find_spec(m) is None]
+    if missing:
+        sys.exit(
+            f"{sys.executable} does not have {', '.join(missing)}: run the example with the "
+            "Python calibkit is installed in (README: . .venv/bin/activate, or .venv/bin/python "
+            "examples/...)"
+        )
+
+
+_require_calibkit()
+
+import numpy as np  # noqa: E402  (after the check: a clear line instead of a traceback)
 
 EXAMPLES = Path(__file__).resolve().parent
 
@@ -62,6 +79,12 @@ def transform_error(T: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
     dR = T[:3, :3].T @ T_true[:3, :3]
     ang = np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))
     return float(1000 * np.linalg.norm(T[:3, 3] - T_true[:3, 3])), float(ang)
+
+
+def bias(r: dict[str, str]) -> object:
+    """A metrics row's signed bias (mm); "–" for the 3D row, whose errors are lengths
+    (their mean is the MAE, not a bias)."""
+    return "–" if r["axis"] == "3d" else float(r["bias_mm"])
 
 
 def table(

@@ -28,8 +28,8 @@ tabulates it (mean, std and max of the absolute error).
 
 from __future__ import annotations
 
-import numpy as np
-from _cli import calibkit, parse_args, rows, table, transform_error, write_camera, yaml_matrix
+# numpy through _cli, which first checks this Python has calibkit (one line, not a traceback)
+from _cli import calibkit, np, parse_args, rows, table, transform_error, write_camera, yaml_matrix
 
 
 def main() -> None:

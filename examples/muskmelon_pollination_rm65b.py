@@ -25,7 +25,7 @@ axis in the base frame (mean absolute error, RMSE, max) — the paper's table la
 
 from __future__ import annotations
 
-from _cli import calibkit, parse_args, rows, table, transform_error, write_camera, yaml_matrix
+from _cli import bias, calibkit, parse_args, rows, table, transform_error, write_camera, yaml_matrix
 
 
 def main() -> None:
@@ -73,7 +73,7 @@ def main() -> None:
         "Flower localisation in the robot base frame (weighted centroid, visible surface)",
         ["axis", "n", "MAE mm", "RMSE mm", "max mm", "bias mm"],
         [[ax, m[ax]["n"], float(m[ax]["mae_mm"]), float(m[ax]["rmse_mm"]), float(m[ax]["max_abs_mm"]),
-          float(m[ax]["bias_mm"])] for ax in ("x", "y", "z", "3d")],
+          bias(m[ax])] for ax in ("x", "y", "z", "3d")],
     )  # fmt: skip
     print(f"\nreports: {out / 'handeye_report' / 'report.html'}, {rep / 'report.html'}")
 

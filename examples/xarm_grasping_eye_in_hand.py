@@ -26,7 +26,7 @@ paper's) and the median of the central half of the box.
 
 from __future__ import annotations
 
-from _cli import calibkit, parse_args, rows, table, transform_error, write_camera, yaml_matrix
+from _cli import bias, calibkit, parse_args, rows, table, transform_error, write_camera, yaml_matrix
 
 
 def main() -> None:
@@ -81,7 +81,7 @@ def main() -> None:
         "Block localisation in the robot base frame (visible surface point)",
         ["method", "axis", "n", "MAE mm", "RMSE mm", "max mm", "bias mm"],
         [[meth, ax, m[meth, ax]["n"], float(m[meth, ax]["mae_mm"]), float(m[meth, ax]["rmse_mm"]),
-          float(m[meth, ax]["max_abs_mm"]), float(m[meth, ax]["bias_mm"])]
+          float(m[meth, ax]["max_abs_mm"]), bias(m[meth, ax])]
          for meth in ("center", "roi_median") for ax in ("x", "y", "z", "3d")],
     )  # fmt: skip
     print(f"\nreport: {rep / 'report.html'}")

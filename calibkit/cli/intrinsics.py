@@ -220,13 +220,16 @@ def target() -> None:
 @click.pass_obj
 def target_render(obj, spec_path: Path, out: Path, dpi: int) -> None:
     """Render SPEC at true scale, with a scale bar and the spec in the margin."""
-    from calibkit.targets import load_target, render_target
+    from calibkit.targets import load_target, paper_for, render_target
 
     obj.outputs([spec_path]).file(out, suffixes=(".png", ".svg", ".pdf"), what="printable targets")
     info = render_target(load_target(spec_path), out, dpi=dpi)
     pw, ph = info["page_size_mm"]
     obj.summary(
-        [f"wrote {out}: page {pw:.1f} x {ph:.1f} mm; print at 100 % and check the scale bar"]
+        [
+            f"wrote {out}: page {pw:.1f} x {ph:.1f} mm, fits {paper_for(pw, ph)}; print at 100 % "
+            "(no fit-to-page) and check the scale bar"
+        ]
     )
 
 

@@ -223,7 +223,8 @@ def table_lines(table, length_unit: str = "mm", angle_unit: str = "deg") -> list
 
 @robot.command(
     "show",
-    epilog="\b\nExamples:\n  calibkit robot show rm65b\n  calibkit robot show panda --unit m --angle-unit rad",
+    epilog="\b\nExamples:\n  calibkit robot show rm65b\n  calibkit robot show panda --unit m --angle-unit rad\n"
+    "  calibkit robot show scara5 --yaml > my_scara.yaml   # a table file to edit",
 )
 @click.argument("name")
 @robot_frame_options
@@ -231,11 +232,25 @@ def table_lines(table, length_unit: str = "mm", angle_unit: str = "deg") -> list
     "--unit", "length_unit", type=click.Choice(["mm", "m"]), default="mm", show_default=True
 )
 @click.option("--angle-unit", type=click.Choice(["deg", "rad"]), default="deg", show_default=True)
-def robot_show(name: str, base_frame, tip_frame, length_unit: str, angle_unit: str) -> None:
+@click.option(
+    "--yaml",
+    "as_yaml",
+    is_flag=True,
+    help="Print the table file (kind: robot) in these units instead, ready to copy and edit.",
+)
+def robot_show(
+    name: str, base_frame, tip_frame, length_unit: str, angle_unit: str, as_yaml: bool
+) -> None:
     """Print a robot's table with units and its source (a URDF: its modified-DH table)."""
-    for line in table_lines(
-        resolve_robot(name, base_frame, tip_frame).table, length_unit, angle_unit
-    ):
+    table = resolve_robot(name, base_frame, tip_frame).table
+    if as_yaml:
+        from calibkit.io import dump_yaml
+
+        click.echo(
+            dump_yaml(table.to_dict(length_unit=length_unit, angle_unit=angle_unit)), nl=False
+        )
+        return
+    for line in table_lines(table, length_unit, angle_unit):
         click.echo(line)
 
 

@@ -146,12 +146,15 @@ def _inline(s: str) -> str:
     s = html.escape(s)
     s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
     s = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", s)
+    # *italic*: an asterisk not touching a word on its outer side, text not starting or
+    # ending with a space (so "2 * 3" and "a*b" stay as written)
+    s = re.sub(r"(?<![\w*])\*(?=\S)([^*]*?\S)\*(?![\w*])", r"<em>\1</em>", s)
     return s
 
 
 def md_to_html(md: str) -> str:
     """HTML of the Markdown subset the reports use: headings, tables, bullets, paragraphs
-    with ``code`` and **bold**."""
+    with ``code``, **bold** and *italic*."""
     out: list[str] = []
     lines = md.splitlines()
     i = 0

@@ -293,7 +293,8 @@ def _repeatability(rep: Document, report: ErrorReport) -> None:
         [*lead, "axis", "targets", "trials", "accuracy RMSE mm", "accuracy MAE mm", "bias mm",
          "repeatability σ mm", "mean |e| mm", "± SE mm", "std over targets mm"],
         [(*(r[c] for c in lead), r["axis"], int(r["n_targets"]), int(r["trials"]),
-          float(r["acc_rmse_mm"]), float(r["acc_mae_mm"]), float(r["acc_bias_mm"]),
+          float(r["acc_rmse_mm"]), float(r["acc_mae_mm"]),
+          "–" if r["axis"] == "3d" else float(r["acc_bias_mm"]),
           float(r["repeat_std_mm"]), float(r["target_mae_mm"]), float(r["target_mae_se_mm"]),
           float(r["target_mae_std_mm"]))
          for _, r in report.repeatability.iterrows()],
@@ -346,7 +347,8 @@ def _groups_of(df: pd.DataFrame, col: str | None) -> list[tuple[str, np.ndarray]
 
 
 def _pred_vs_truth(s: _Samples) -> bytes:
-    fig = new_figure((13, 4.4))
+    n_lines = min(len(s.groups), 8) + 1
+    fig = new_figure((14, 5.0 + 0.22 * n_lines))
     axes = fig.subplots(1, 3)
     T, P = s.T, s.P
     for j, (ax, a) in enumerate(zip(axes, "xyz", strict=True)):
@@ -370,7 +372,8 @@ def _pred_vs_truth(s: _Samples) -> bytes:
         ax.set_xlabel(f"true {a} [mm]")
         ax.set_ylabel(f"predicted {a} [mm]")
         ax.set_title(f"{a}: predicted vs true")
-        ax.legend(fontsize=6.5, loc="upper left")
+        # below the panel: a legend inside would cover the points it describes
+        ax.legend(fontsize=9, loc="upper center", bbox_to_anchor=(0.5, -0.16), frameon=False)
     fig.tight_layout()
     return png_bytes(fig)
 
@@ -411,8 +414,8 @@ def _boxplot(s: _Samples, pos_col: str | None) -> bytes:
         ax.set_ylabel(f"{'signed ' if a != '3D' else ''}error {a} [mm]")
         ax.set_title(f"{a} error")
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), fontsize=8,
-               title=s.hue, title_fontsize=8, frameon=False)  # fmt: skip
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 8), fontsize=10,
+               title=s.hue, title_fontsize=10, frameon=False)  # fmt: skip
     fig.tight_layout(rect=(0, 0, 1, 0.86))
     return png_bytes(fig)
 
@@ -440,14 +443,12 @@ def _error_vs_distance(s: _Samples) -> bytes:
             if m.sum() >= 3:
                 mid.append(0.5 * (edges[q] + edges[q + 1]))
                 rm.append(np.sqrt(np.mean(s.e3[ix][m] ** 2)))
-        ax.plot(
-            mid, rm, "-o", color=c, ms=4, label=f"{s.label(name, 'all')} (RMSE per distance band)"
-        )
+        ax.plot(mid, rm, "-o", color=c, ms=4, label=s.label(name, "all"))
     ax.set_xlabel(dlabel)
     ax.set_ylabel("3D error [mm]")
     ax.set_yscale("symlog", linthresh=1.0)
-    ax.set_title("3D error vs distance")
-    ax.legend(fontsize=7)
+    ax.set_title("3D error vs distance (dots: samples; lines: RMSE per distance band)")
+    ax.legend(fontsize=10)
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     return png_bytes(fig)
@@ -474,7 +475,7 @@ def _scatter_3d(s: _Samples) -> bytes:
         ax.set_xlabel(f"x {what} [mm]")
         ax.set_ylabel(f"y {what} [mm]")
         ax.set_zlabel(f"z {what} [mm]")
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(fontsize=9, loc="upper left")
     ax1.set_title("Predictions (x) and truth (o)")
     ax2.set_title("Prediction − truth (axes clipped at the 99th percentile)")
     fig.tight_layout()

@@ -284,7 +284,14 @@ def kinematic_lines(run: KinematicRun, *, out: Where, urdf: Where | None = None)
     with_what = "the tool point and the tracker pose" if tracker else "X and Z"
     lines = [
         f"{run.robot.name}, {res.setup}: {len(run.ids)} stations; {len(res.deltas)} row errors identified "
-        f"with {with_what} (condition {res.condition:.0f}), {len(res.fixed)} fixed"
+        f"with {with_what}, {len(res.fixed)} fixed",
+        f"  condition number {res.condition:.0f} of the column-scaled Jacobian: "
+        + (
+            "well conditioned (below 100)"
+            if res.condition < 100
+            else "the identified errors partly trade off against each other (above 100): "
+            "stations over more of each joint's range lower it"
+        ),
     ]
     if tracker:
         lines.append(

@@ -1,0 +1,82 @@
+"""What a newcomer trips over (issue 26 part B): each item as the user meets it."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+from conftest import run_cli
+
+from calibkit.render.document import md_to_html
+from calibkit.targets import paper_for
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_examples_refuse_a_python_without_calibkit_in_one_line() -> None:
+    """``python examples/…`` with a Python that lacks calibkit (-S: no site-packages)."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    for ex in sorted((ROOT / "examples").glob("[a-z]*.py")):
+        r = subprocess.run(
+            [sys.executable, "-S", str(ex)], capture_output=True, text=True, timeout=60, env=env
+        )
+        assert r.returncode == 1 and "Traceback" not in r.stderr, (ex.name, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and "activate" in lines[0] and "calibkit" in lines[0], (
+            ex.name,
+            lines,
+        )
+
+
+def test_robot_show_yaml_is_a_table_file(tmp_path: Path) -> None:
+    code, text, err = run_cli("robot", "show", "scara5", "--yaml")
+    assert code == 0, err
+    f = tmp_path / "my_scara.yaml"
+    f.write_text(text)
+    assert yaml.safe_load(text)["kind"] == "robot"
+    a = run_cli("fk", "--robot", str(f), "--joints", "10,20,30,40,50", "--deg")
+    b = run_cli("fk", "--robot", "scara5", "--joints", "10,20,30,40,50", "--deg")
+    assert a[0] == b[0] == 0 and a[1] == b[1]
+
+
+def test_target_render_says_the_paper(tmp_path: Path) -> None:
+    assert paper_for(200, 270) == "A4 portrait or Letter portrait"
+    assert paper_for(200, 280) == "A4 portrait or Tabloid portrait"  # 280 mm > Letter's 279.4
+    assert paper_for(315, 262) == "A3 landscape or Tabloid landscape"
+    assert paper_for(390.1, 322.1).startswith("A2 portrait")
+    assert "larger than A0" in paper_for(2000, 2000)
+    code, text, err = run_cli("target", "render", str(ROOT / "targets" / "checkerboard_9x6_25mm.yaml"),
+                              "-o", str(tmp_path / "b.pdf"))  # fmt: skip
+    assert code == 0, err
+    assert "mm, fits A" in text and "100 %" in text
+
+
+def test_report_html_renders_italics() -> None:
+    html = md_to_html("*Accuracy* is from the means; 2 * 3 * 4 stays; a*b*c stays; **bold**")
+    assert "<em>Accuracy</em>" in html and "2 * 3 * 4" in html and "a*b*c" in html
+    assert "<b>bold</b>" in html and "*Accuracy*" not in html
+
+
+def test_robot_calibrate_explains_the_condition_number(tmp_path: Path) -> None:
+    d = tmp_path / "kin"
+    assert run_cli("synth", "handeye", "--setup", "eye-in-hand", "--robot", "ur5e", "--kinematic-error",
+                   "typical", "--stations", "30", "--out", str(d))[0] == 0  # fmt: skip
+    code, text, err = run_cli("robot", "calibrate", "ur5e", "--joints", str(d / "joints.csv"), "--target-poses",
+                              str(d / "target_poses.csv"), "--setup", "eye-in-hand", "--folds", "0",
+                              "-o", str(tmp_path / "c.yaml"))  # fmt: skip
+    assert code == 0, err
+    assert "condition number" in text and "column-scaled Jacobian" in text
+    assert "conditioned" in text or "trade off" in text
+
+
+def test_demo_report_has_a_verdict_and_names_its_data(tmp_path: Path) -> None:
+    code, _, err = run_cli("demo", "-o", str(tmp_path / "d"), "-q")
+    assert code == 0, err
+    md = (tmp_path / "d" / "report" / "report.md").read_text()
+    assert "## Verdict: PASS" in md
+    assert ".tmp" not in md and "`../scene_data`" in md
+    assert (tmp_path / "d" / "report" / ".." / "scene_data").is_dir()
