@@ -512,6 +512,14 @@ def _chi2_6_quantile(p: float) -> float:
 
 #: Random subsets the residual consensus draws at least (then as many as its inlier share needs).
 MIN_HYPOTHESES = 8
+#: Tail probability of the χ²₆ score beyond which a station is excluded. The score's tails
+#: are heavier than χ²₆ (the noise at the board is anisotropic — depth against lateral,
+#: rotation levered into translation — and σ comes from one set's median): at 1e-4, 5–7 %
+#: of clean 15-station sets lost a station (0.5 % per station, 50× nominal); at 1e-6,
+#: 0.7–2 % (benchmarks/handeye_corrupted.py, seeds 555 and 777, 150 sets each), every
+#: corrupted station (2–5°, 10–30 mm against 0.3° / 2 mm noise) still excluded in
+#: 149–150 of 150 sets.
+P_OUTLIER = 1e-6
 
 
 def _median_sigma(t: np.ndarray, r: np.ndarray) -> tuple[float, float]:
@@ -543,6 +551,7 @@ def residual_outliers(
     *,
     n_hypotheses: int = 64,
     p_false: float = 1e-4,
+    p_outlier: float = P_OUTLIER,
     seed: int = 0,
 ) -> tuple[list[int], np.ndarray, tuple[float, float]]:
     """Stations whose pose residual contradicts a consensus solution of the others.
@@ -554,7 +563,7 @@ def residual_outliers(
     at least :data:`MIN_HYPOTHESES` subsets, and stops once the best solution's share of
     agreeing stations says an all-agreeing subset was drawn with 1 − ``p_false``, at
     most ``n_hypotheses``); stations beyond
-    the ``1 − p_false`` quantile are removed and the solution refitted, until stable.
+    the ``1 − p_outlier`` quantile (:data:`P_OUTLIER`) are removed and the solution refitted, until stable.
     At most ⌊(n − 1) / 2⌋ stations are removed. Returns the removed indices, every
     station's score √χ² (σ units) and the noise σ (mm, deg per axis) of the kept ones.
     """
@@ -584,7 +593,7 @@ def residual_outliers(
     rng = np.random.default_rng(seed)
     m = max(5, (n + 1) // 2)
     best, best_cost = full, float(np.median((t0 / st) ** 2 + (r0 / sr) ** 2))
-    limit = _chi2_6_quantile(1.0 - p_false)
+    limit = _chi2_6_quantile(1.0 - p_outlier)
     needed = _subsets_needed(_inlier_share(t0, r0, limit), m, p_false)
     for k in range(n_hypotheses):
         if k >= max(MIN_HYPOTHESES, needed):

@@ -80,3 +80,34 @@ def test_demo_report_has_a_verdict_and_names_its_data(tmp_path: Path) -> None:
     assert "## Verdict: PASS" in md
     assert ".tmp" not in md and "`../scene_data`" in md
     assert (tmp_path / "d" / "report" / ".." / "scene_data").is_dir()
+
+
+def test_clean_handeye_sets_keep_their_stations_and_corrupted_ones_are_found() -> None:
+    """Clean 15-station sets (either setup, the noise split at random between the arm and
+    the board, 0.3° / 2 mm per axis in all) lose a station in at most 2 % of sets; a
+    corrupted robot pose (2–5°, 10–30 mm) is excluded in at least 98 % (issue 26 B)."""
+    import numpy as np
+
+    from calibkit.geometry import make_transform, matrix_from_rotvec
+    from calibkit.handeye import Station, calibrate_handeye
+    from calibkit.synthetic import synth_handeye_stations
+
+    rng = np.random.default_rng(2026)
+    n_sets, lost, found = 80, 0, 0
+    for k in range(n_sets):
+        setup = ("eye-in-hand", "eye-to-hand")[k % 2]
+        share = rng.uniform()
+        rob = (0.3 * np.sqrt(share), 2.0 * np.sqrt(share))
+        cam = (0.3 * np.sqrt(1 - share), 2.0 * np.sqrt(1 - share))
+        clean, _ = synth_handeye_stations(setup, 15, rng, robot_noise=rob, camera_noise=cam)
+        lost += bool(calibrate_handeye(clean, setup=setup, verify=False).excluded)
+        i = int(rng.integers(15))
+        ax, d = rng.normal(size=3), rng.normal(size=3)
+        D = make_transform(matrix_from_rotvec(np.radians(rng.uniform(2, 5)) * ax / np.linalg.norm(ax)),
+                           1e-3 * rng.uniform(10, 30) * d / np.linalg.norm(d))  # fmt: skip
+        dirty = list(clean)
+        dirty[i] = Station(clean[i].id, clean[i].T_base_ee @ D, clean[i].T_cam_target)
+        res = calibrate_handeye(dirty, setup=setup, verify=False)
+        found += clean[i].id in {e.id for e in res.excluded}
+    assert lost <= 0.02 * n_sets + 1, lost  # 2 % of 80 sets, plus one for the draw
+    assert found >= 0.98 * n_sets, found
