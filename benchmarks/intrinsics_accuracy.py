@@ -6,13 +6,14 @@ Baselines (same images, same process):
   * findChessboardCornersSB (EXHAUSTIVE | ACCURACY) + calibrateCamera (flags 0).
 calibkit: detect_images + calibrate with default options.
 
-Sets (calibkit.synthetic presets, seeded): "clean" (720p camera, good views) and "hard"
+Sets (calibkit.synthetic presets, seeded): "clean" (720p camera, good views), "hard"
 (wide-angle lens needing k3, 3 defocused views, glare on 3, 6 boards partly out of frame,
-cluttered scenes). The figure is the mean |error| of fx, fy, cx, cy against the truth (px),
+cluttered scenes) and "photo" (the clean views as a camera delivers them: random defocus,
+motion blur, vignetting, shot and read noise, JPEG). The figure is the mean |error| of fx, fy, cx, cy against the truth (px),
 averaged over the seeds, with the paired difference and its standard error (on clean sets
 every pipeline is at the noise floor, so the ratio alone is noisy), and the RMS distance of
-each pipeline's corners from the rendered truth. Targets: clean <= 1.0x the better OpenCV
-pipeline, hard <= 0.5x.
+each pipeline's corners from the rendered truth. Targets: clean and photo <= 1.0x the
+better OpenCV pipeline, hard <= 0.5x.
 
 Run: .venv/bin/python benchmarks/intrinsics_accuracy.py [--seeds N]  (default 24 clean sets,
 12 hard: at the noise floor 12 clean sets leave the ratio uncertain by about ±0.15 (paired
@@ -115,8 +116,8 @@ def calibkit_pipeline(files: list[Path]) -> tuple[np.ndarray | None, dict[str, n
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=0, help="sets per preset (0: 24 clean, 12 hard)")
-    ap.add_argument("--presets", default="clean,hard")
+    ap.add_argument("--seeds", type=int, default=0, help="sets per preset (0: 24 clean, 12 others)")
+    ap.add_argument("--presets", default="clean,hard,photo")
     args = ap.parse_args()
     print(__doc__.split("\n\n")[0])
     for preset in args.presets.split(","):
@@ -185,7 +186,7 @@ def main() -> None:
             print(
                 f"  paired difference calibkit - {bk}: {dlt.mean():+.3f} ± {dlt.std(ddof=1) / np.sqrt(len(dlt)):.3f} px (mean ± SE)"
             )
-        target = 1.0 if preset == "clean" else 0.5
+        target = 0.5 if preset == "hard" else 1.0
         ratio = mean["calibkit"] / best
         print(
             f"  ratio calibkit / best OpenCV = {ratio:.2f}  (target <= {target:.1f}: {'PASS' if ratio <= target else 'FAIL'})"

@@ -15,8 +15,16 @@ Sets (issue 19 item 4), each calibrated by both:
   `calibkit synth intrinsics` (flat background / cluttered scene);
 - ``1928x1208``: 30 images of 1928x1208 with a 28x17 board (the industrial-camera case);
 - ``fisheye-800x503``: 30 rendered images of an 800x503 Kannala-Brandt camera, cluttered;
+- ``720p-photo``, ``1928x1208-photo``: the same views as a camera delivers them (the
+  ``photo`` preset: random defocus and motion blur, vignetting, shot and read noise,
+  JPEG 75-95): the real-photo case, where the classic corners are noisier and calibkit
+  adds the sector detector on the board's box;
+- ``wrong-board``: ``1928x1208-photo`` with a 9x6 spec for its 28x17 board: the time to
+  refuse (target <= 5 s);
 - ``ros_fisheye_mono`` (real, when ../shared/datasets is present): 24 images 800x503,
   8x6 board — images nobody here rendered.
+
+CPU seconds (user + system of the process and its children) are printed beside wall.
 
 The commands run --repeat times each, interleaved, after a discarded warm-up run; the
 median wall time is reported. Target: calibkit <= 1.5x the plain script on every set.
@@ -44,7 +52,7 @@ from _sets import CAMERA_1928, CAMERA_FISHEYE, checkerboard_yaml
 PLAIN = """
 import sys, glob, cv2, numpy as np
 folder, out, cols, rows, sq, model = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5]), sys.argv[6]
-files = sorted(glob.glob(folder + '/*.png'))
+files = sorted(glob.glob(folder + '/*.png') + glob.glob(folder + '/*.jpg'))
 objp = np.zeros((cols * rows, 3), np.float64); objp[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * sq
 obj, img = [], []
 for f in files:
@@ -71,24 +79,38 @@ SETS: dict[str, tuple[str, str | None, tuple[int, int, float], int, str]] = {
     "720p-clutter": ("clutter", None, (9, 6, 0.025), 20, "plumb_bob"),
     "1928x1208": ("clutter", CAMERA_1928, (28, 17, 0.010), 30, "plumb_bob"),
     "fisheye-800x503": ("clutter", CAMERA_FISHEYE, (9, 6, 0.025), 30, "fisheye"),
+    "720p-photo": ("photo", None, (9, 6, 0.025), 20, "plumb_bob"),
+    "1928x1208-photo": ("photo", CAMERA_1928, (28, 17, 0.010), 30, "plumb_bob"),
 }
 
 
-def walls(cmds: dict[str, list[str]], repeat: int) -> tuple[dict[str, list[float]], dict[str, str]]:
-    """Wall times of each command, run interleaved (a drift in the machine's load hits
-    all of them alike) after one discarded warm-up run each (page cache, .pyc files);
-    and each command's last output."""
+def walls(
+    cmds: dict[str, list[str]], repeat: int
+) -> tuple[dict[str, list[float]], dict[str, list[float]], dict[str, str]]:
+    """Wall and CPU times (user + system of the child) of each command, run interleaved
+    (a drift in the machine's load hits all of them alike) after one discarded warm-up
+    run each (page cache, .pyc files); and each command's last output. A command may
+    fail (the wrong-board case exits 2)."""
+    import resource
+
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     times: dict[str, list[float]] = {k: [] for k in cmds}
+    cpu: dict[str, list[float]] = {k: [] for k in cmds}
     out: dict[str, str] = {}
     for i in range(repeat + 1):
         for name, cmd in cmds.items():
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
-            p = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+            p = subprocess.run(cmd, capture_output=True, text=True, env=env)
+            wall = time.perf_counter() - t0
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            if p.returncode not in (0, 2):
+                raise SystemExit(f"{name} failed: {p.stderr[-500:]}")
             if i:
-                times[name].append(time.perf_counter() - t0)
-            out[name] = p.stdout
-    return times, out
+                times[name].append(wall)
+                cpu[name].append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+            out[name] = p.stdout + p.stderr
+    return times, cpu, out
 
 
 def views(camera_file: Path) -> int:
@@ -118,7 +140,7 @@ def prepare(
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--sets", default=",".join([*SETS, "ros_fisheye_mono"]))
+    ap.add_argument("--sets", default=",".join([*SETS, "wrong-board", "ros_fisheye_mono"]))
     args = ap.parse_args()
     calibkit = [sys.executable, "-m", "calibkit.cli.main", "--quiet"]
     with tempfile.TemporaryDirectory() as tmp:
@@ -126,6 +148,18 @@ def main() -> None:
         script = d / "plain.py"
         script.write_text(PLAIN)
         for name in args.sets.split(","):
+            if name == "wrong-board":
+                images, _, _, _ = prepare("1928x1208-photo", d, calibkit)
+                wrong = d / "wrong_target.yaml"
+                wrong.write_text(checkerboard_yaml(9, 6, 0.010))
+                cmd = [*calibkit, "intrinsics", "--target", str(wrong), "--images", str(images)]
+                t, c, out = walls({"wrong": [*cmd, "-o", str(d / "w.yaml")]}, args.repeat)
+                print(f"wrong-board (28x17 board, 9x6 spec), {len(list(images.iterdir()))} images:")
+                print(
+                    f"  refused in {statistics.median(t['wrong']):.2f} s wall, "
+                    f"{statistics.median(c['wrong']):.2f} s CPU (target <= 5 s): {out['wrong'].strip()[:160]}"
+                )
+                continue
             if name == "ros_fisheye_mono":
                 if not SHARED_FISHEYE.is_dir():
                     print("ros_fisheye_mono: skipped (../shared/datasets absent)")
@@ -137,6 +171,13 @@ def main() -> None:
                     (8, 6, 0.108),
                 )
                 target.write_text(checkerboard_yaml(*board))
+            elif name in SETS and (d / name).is_dir():
+                images, target, model, board = (
+                    d / name / "images",
+                    d / f"{name}_target.yaml",
+                    SETS[name][4],
+                    SETS[name][2],
+                )
             else:
                 images, target, model, board = prepare(name, d, calibkit)
             ck = [*calibkit, "intrinsics", "--target", str(target), "--images", str(images)]
@@ -148,18 +189,22 @@ def main() -> None:
                 "calibkit": [*ck, "-o", str(d / "calibkit.yaml")],
                 "classic": [*ck, "--detector", "classic", "-o", str(d / "classic.yaml")],
             }
-            t, out = walls(cmds, args.repeat)
+            t, c, out = walls(cmds, args.repeat)
             med = {k: statistics.median(v) for k, v in t.items()}
-            n_img = len(list(images.glob("*.png")))
-            print(f"{name}: {n_img} images, median (min) of {args.repeat} interleaved runs")
+            mcpu = {k: statistics.median(v) for k, v in c.items()}
+            n_img = len([p for p in images.iterdir() if p.suffix in (".png", ".jpg")])
             print(
-                f"  plain OpenCV script:  {med['plain']:6.2f} s ({min(t['plain']):.2f}), {out['plain'].strip()} views used"
+                f"{name}: {n_img} images, median (min) of {args.repeat} interleaved runs, wall / CPU"
+            )
+            print(
+                f"  plain OpenCV script:  {med['plain']:6.2f} s ({min(t['plain']):.2f}) / {mcpu['plain']:6.2f} s CPU, "
+                f"{out['plain'].strip()} views used"
             )
             for key, label in (("calibkit", "default"), ("classic", "--detector classic")):
-                ratio = med[key] / med["plain"]
                 print(
-                    f"  calibkit {label + ':':<20}{med[key]:6.2f} s ({min(t[key]):.2f})"
-                    f"   ratio {ratio:.2f}  (target <= 1.5), {views(d / f'{key}.yaml')} views used"
+                    f"  calibkit {label + ':':<20}{med[key]:6.2f} s ({min(t[key]):.2f}) / {mcpu[key]:6.2f} s CPU"
+                    f"   ratio wall {med[key] / med['plain']:.2f}, CPU {mcpu[key] / mcpu['plain']:.2f}"
+                    f"  (target <= 1.5), {views(d / f'{key}.yaml')} views used"
                 )
 
 

@@ -349,7 +349,8 @@ def _lattice_is_whole_board(
 ) -> bool:
     """True when, on every side, the band just beyond the lattice's edge squares (1.25
     squares past the last corner row/column) is inside the image and uniformly bright
-    (the white margin) instead of a further row of squares."""
+    (the white margin) instead of a further row of squares, and not clipped (glare
+    washing out the rest of a board looks uniformly bright too)."""
     H = homography_dlt(lg, pts)
     inside = [_sample(gray, H, c + 0.5, r + 0.5) for c in range(nc - 1) for r in range(nr - 1)]
     inside = [v for v in inside if np.isfinite(v)]
@@ -371,24 +372,107 @@ def _lattice_is_whole_board(
             return False  # runs out of the image: may continue beyond the frame
         if np.std(vals) > 0.15 * contrast or np.mean(vals) < lo + 0.6 * contrast:
             return False  # the pattern (or something dark) continues on this side
+        if np.max(vals) >= 250:
+            return False  # clipped (glare, overexposure): a washed-out board looks like a margin
     return True
 
 
-def _find_classic(gray: np.ndarray, size: tuple[int, int]) -> tuple[bool, Any]:
-    """``findChessboardCorners``; on images 1200 px wide or more, first on a half-size copy
-    (as ROS camera_calibration does): 2.5-3x faster on 1280x720, and the corners are only
-    a start for cornerSubPix at full size (they converge to the same corners within
-    2e-3 px). Boards too small for the half-size image are searched at full size."""
+def _pattern_continues(
+    gray: np.ndarray, grid: np.ndarray, pts: np.ndarray, nc: int, nr: int
+) -> str | None:
+    """The side of the lattice ("first row", "last row", "first column", "last column")
+    beyond which the board has a further row of inner corners (the board is larger than
+    the lattice), else None. At each corner position one step past the last row (column)
+    the four quadrants are sampled: a real corner is a saddle (diagonal quadrants alike,
+    adjacent ones opposite: score ~1 of the board's contrast); the corner of a whole
+    board's outer square against its margin scores ~0.5, background anything at random.
+    A side continues when at least 80 % of its positions in view score above 0.75."""
+    H = homography_dlt(grid, pts)
+    inside = [_sample(gray, H, c + 0.5, r + 0.5) for c in range(nc - 1) for r in range(nr - 1)]
+    inside = [v for v in inside if np.isfinite(v)]
+    if len(inside) < 4:
+        return None
+    contrast = percentile(inside, 90) - percentile(inside, 10)
+    if contrast <= 0:
+        return None
+    q = 0.3  # quadrant offset, squares
+    sides: dict[str, list[tuple[float, float]]] = {
+        "first row": [(float(c), -1.0) for c in range(nc)],
+        "last row": [(float(c), float(nr)) for c in range(nc)],
+        "first column": [(-1.0, float(r)) for r in range(nr)],
+        "last column": [(float(nc), float(r)) for r in range(nr)],
+    }
+    for side, where in sides.items():
+        scores = []
+        for gx, gy in where:
+            a, b_, c_, d = (
+                _sample(gray, H, gx + dx, gy + dy)
+                for dx, dy in ((-q, -q), (q, -q), (-q, q), (q, q))
+            )
+            if np.isfinite([a, b_, c_, d]).all():
+                scores.append(abs((a + d) - (b_ + c_)) / (2 * contrast))
+        if len(scores) >= 3 and np.mean(np.array(scores) > 0.75) >= 0.8:
+            return side
+    return None
+
+
+def _find_classic(gray: np.ndarray, size: tuple[int, int], *, first: bool) -> tuple[bool, Any]:
+    """``findChessboardCorners``; on images 1200 px wide or more, first (``first=True``) on
+    a half-size copy (as ROS camera_calibration does): 2.5-3x faster on 1280x720, and the
+    corners are only a start for cornerSubPix at full size (they converge to the same
+    corners within 2e-3 px); then (``first=False``) at full size, for boards too small
+    for the half-size image. Smaller images have one search, the first."""
     import cv2
 
     flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
     h, w = gray.shape
-    if w >= 1200:
+    if w >= 1200 and first:
         small = cv2.resize(gray, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
         ok, c = cv2.findChessboardCorners(small, size, flags=flags)
-        if ok:
-            return True, c * 2.0 + 0.5  # small pixel i spans full-size pixels 2i, 2i + 1
+        return (True, c * 2.0 + 0.5) if ok else (False, None)  # small pixel i spans 2i, 2i + 1
+    if w < 1200 and not first:
+        return False, None
     return cv2.findChessboardCorners(gray, size, flags=flags)
+
+
+def _size_probe(gray: np.ndarray, cols: int, rows: int) -> _Miss | None:
+    """A cheap look for a board of another size, run when the first classic search
+    failed: the sector detector grows the largest lattice it can (``CALIB_CB_LARGER``,
+    on a half-size copy of images 1200 px wide or more: 0.1-0.2 s on 1928x1208). A
+    lattice larger than the spec's, or a smaller one with its quiet zone on every side
+    (a whole board), settles it before the expensive full-size searches (seconds per
+    image on a board of the wrong size)."""
+    import cv2
+
+    h, w = gray.shape
+    scale = 2.0 if w >= 1200 else 1.0
+    img = cv2.resize(gray, (w // 2, h // 2), interpolation=cv2.INTER_AREA) if scale > 1 else gray
+    cv2.setRNGSeed(1)
+    flags = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_LARGER | cv2.CALIB_CB_NORMALIZE_IMAGE
+    ok, c, meta = cv2.findChessboardCornersSBWithMeta(
+        img, (min(4, cols), min(3, rows)), flags=flags
+    )
+    if not ok or c is None or meta is None:
+        return None
+    nr, nc = meta.shape
+    if nr * nc != len(c):
+        return None
+    big, small = max(nc, nr), min(nc, nr)
+    if big > max(cols, rows) or small > min(cols, rows):
+        return _Miss(
+            "lattice_mismatch",
+            f"the board in view has at least {big}x{small} inner corners, the spec says {cols}x{rows}",
+        )
+    if (big, small) == (max(cols, rows), min(cols, rows)):
+        return None
+    pts = c.reshape(-1, 2).astype(float) * scale + (scale - 1) / 2
+    lg = np.stack(np.meshgrid(np.arange(nc), np.arange(nr)), axis=-1).reshape(-1, 2).astype(float)
+    if _lattice_is_whole_board(gray, lg, pts, nc, nr):
+        return _Miss(
+            "wrong_board_size",
+            f"the board in view has {big}x{small} inner corners, the spec says {cols}x{rows}",
+        )
+    return None
 
 
 def _checkerboard(
@@ -409,25 +493,34 @@ def _checkerboard(
     if opts.detector not in ("auto", "classic", "sb"):
         raise InputError(f"unknown detector {opts.detector!r}; use auto, classic or sb")
     if opts.detector in ("auto", "classic"):
-        classic = _classic_corners(gray, grid, (cols, rows), opts)
+        ok, c = _find_classic(gray, (cols, rows), first=True)
+        if not ok and opts.detector == "auto" and opts.allow_partial:
+            miss = _size_probe(gray, cols, rows)
+            if miss is not None:
+                return miss
+        if not ok:
+            ok, c = _find_classic(gray, (cols, rows), first=False)
+        classic = _classic_corners(gray, grid, (cols, rows), opts, c) if ok else None
         if classic is not None:
             candidates.append(classic)
     # The sector-based detector is slower; run it when the classic one failed or fits the lattice poorly.
     if opts.detector == "sb" or (
         opts.detector == "auto" and (not candidates or candidates[0][0] > opts.good_lattice_rms_px)
     ):
-        cv2.setRNGSeed(1)  # the sector detector samples at random: same image, same corners
-        ok, c = cv2.findChessboardCornersSB(
-            gray,
-            (cols, rows),
-            flags=cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY | cv2.CALIB_CB_NORMALIZE_IMAGE,
-        )
-        if ok:
+        sb = _sector_corners(gray, (cols, rows), candidates[0][2] if candidates else None)
+        if sb is not None:
             # The detectors may order the corners differently; each is scored against the grid as given.
-            sb = c.reshape(-1, 2).astype(float)
             candidates.append((lattice_rms_px(grid, sb), "checkerboard_sb", sb))
     if candidates:
         rms, method, pts = min(candidates, key=lambda s: s[0])
+        side = _pattern_continues(gray, grid, pts, cols, rows)
+        if side is not None:
+            return _Miss(
+                "wrong_board_size",
+                f"the board continues beyond the spec's {cols}x{rows} inner corners (a further "
+                f"row of corners past the {side} found): the board is larger than the spec; "
+                "count its inner corners",
+            )
         pts, notes = _orient(gray, grid, pts, cols, rows)
         ids = np.arange(cols * rows)
         return pts, ids, spec.object_points(ids), method, rms, False, notes
@@ -436,17 +529,40 @@ def _checkerboard(
     return _partial_checkerboard(gray, spec, opts)
 
 
+def _sector_corners(
+    gray: np.ndarray, size: tuple[int, int], near: np.ndarray | None
+) -> np.ndarray | None:
+    """``findChessboardCornersSB`` (exhaustive, accurate), (n, 2) corners or None. With
+    ``near`` (the classic corners: the board is known to be there) it searches only the
+    board's bounding box, 1.5 squares around, of the whole image's histogram-equalised
+    copy — what ``CALIB_CB_NORMALIZE_IMAGE`` feeds it — so the corners are the
+    whole-image search's (lattice noise equal to 1e-3 px on rendered photos and real
+    640x480 photos) at a fraction of the cost (1928x1208: 4.4x less CPU)."""
+    import cv2
+
+    cv2.setRNGSeed(1)  # the sector detector samples at random: same image, same corners
+    flags = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+    if near is None:
+        ok, c = cv2.findChessboardCornersSB(gray, size, flags=flags | cv2.CALIB_CB_NORMALIZE_IMAGE)
+        return c.reshape(-1, 2).astype(float) if ok else None
+    cols, rows = size
+    spacing = np.linalg.norm(np.diff(near.reshape(rows, cols, 2), axis=1), axis=-1).max()
+    h, w = gray.shape
+    x0, y0 = np.maximum(np.floor(near.min(axis=0) - 1.5 * spacing).astype(int), 0)
+    x1, y1 = np.minimum(np.ceil(near.max(axis=0) + 1.5 * spacing).astype(int) + 1, (w, h))
+    crop = np.ascontiguousarray(cv2.equalizeHist(gray)[y0:y1, x0:x1])
+    ok, c = cv2.findChessboardCornersSB(crop, size, flags=flags)
+    return c.reshape(-1, 2).astype(float) + (x0, y0) if ok else None
+
+
 def _classic_corners(
-    gray: np.ndarray, grid: np.ndarray, size: tuple[int, int], opts: DetectOptions
-) -> tuple[float, str, np.ndarray] | None:
-    """``findChessboardCorners`` refined by ``cornerSubPix`` with the half-window whose
-    corners fit the lattice best: (lattice noise px, method, corners) or None."""
+    gray: np.ndarray, grid: np.ndarray, size: tuple[int, int], opts: DetectOptions, c: Any
+) -> tuple[float, str, np.ndarray]:
+    """The corners ``c`` of ``findChessboardCorners`` refined by ``cornerSubPix`` with the
+    half-window whose corners fit the lattice best: (lattice noise px, method, corners)."""
     import cv2
 
     cols, rows = size
-    ok, c = _find_classic(gray, (cols, rows))
-    if not ok:
-        return None
     c = c.reshape(-1, 2)
     # Sub-pixel half-window: the edges through a corner run straight to its neighbours,
     # so a window up to about half the corner spacing sees only them and averages more

@@ -307,7 +307,7 @@ def _diagnose_detection(det: DetectionResult, spec: TargetSpec, where: str, n_im
     the target in no image (with a hint when the spec's size is the likely cause)."""
     sizes = [f for f in det.failures if f.code in ("wrong_board_size", "lattice_mismatch")]
     if sizes and all(v.local_ids for v in det.views):
-        f = sizes[0]
+        f = min(sizes, key=lambda f: "the spec says" not in f.reason)  # one naming the size
         raise InputError(
             f"{where}: wrong board size: in image {f.name} {f.reason}; fix inner_corners (inner corners, not squares)"
         )

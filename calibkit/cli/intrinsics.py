@@ -267,10 +267,12 @@ def target_show(spec_path: Path) -> None:
 )
 @click.option(
     "--preset",
-    type=click.Choice(["clean", "clutter", "hard", "fisheye"]),
+    type=click.Choice(["clean", "clutter", "photo", "hard", "fisheye"]),
     default="clean",
     show_default=True,
     help="clean: good views of a 720p camera; clutter: the same in a cluttered scene; "
+    "photo: as a real camera delivers them (random defocus, motion blur, vignetting, "
+    "signal-dependent noise, JPEG; with --camera at any size); "
     "hard: wide-angle lens, defocus, glare, partial boards, clutter; fisheye: an 800x503 "
     "Kannala-Brandt lens (~160°) with boards close, covering its periphery.",
 )

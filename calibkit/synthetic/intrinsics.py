@@ -226,6 +226,43 @@ class BoardRenderer:
 # --------------------------------------------------------------------------- datasets
 
 
+def photo_degrade(img: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, dict[str, float]]:
+    """A render as a camera photographs it, each effect drawn at random: defocus (Gaussian
+    σ 0.5–1.8 px), motion blur on a third of the views (a 2–8 px line at a random angle),
+    vignetting (cos⁴-like fall-off, 15–45 % darker in the corners), signal-dependent noise
+    (shot noise at a full-well of 400–2000 e⁻ per 255 plus read noise σ 0.5–2 grey levels).
+    Returns the image (uint8) and what was drawn; the JPEG quality (75–95) is drawn too,
+    for the writer."""
+    import cv2
+
+    h, w = img.shape[:2]
+    f = img.astype(np.float32)
+    par: dict[str, float] = {"defocus_sigma_px": float(rng.uniform(0.5, 1.8))}
+    f = cv2.GaussianBlur(f, (0, 0), par["defocus_sigma_px"])
+    if rng.uniform() < 1 / 3:
+        length = float(rng.uniform(2.0, 8.0))
+        ang = float(rng.uniform(0, np.pi))
+        k = int(np.ceil(length)) | 1
+        kern = np.zeros((k, k), np.float32)
+        c = k // 2
+        for t in np.linspace(-length / 2, length / 2, 4 * k):
+            kern[int(round(c + t * np.sin(ang))), int(round(c + t * np.cos(ang)))] = 1.0
+        f = cv2.filter2D(f, -1, kern / kern.sum())
+        par["motion_blur_px"] = length
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    r2 = ((xx - w / 2) ** 2 + (yy - h / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
+    par["vignetting"] = float(rng.uniform(0.15, 0.45))
+    f = f * (1.0 - par["vignetting"] * r2**2 / 1.0) ** 1.0
+    full_well = float(rng.uniform(400.0, 2000.0))
+    read = float(rng.uniform(0.5, 2.0))
+    electrons = rng.poisson(np.clip(f, 0, None) * full_well / 255.0).astype(np.float32)
+    f = electrons * 255.0 / full_well + rng.normal(0.0, read, f.shape).astype(np.float32)
+    par.update(
+        full_well_e=full_well, read_noise_grey=read, jpeg_quality=float(rng.integers(75, 96))
+    )
+    return np.clip(np.round(f), 0, 255).astype(np.uint8), par
+
+
 @dataclass(frozen=True)
 class IntrinsicsPreset:
     """How a synthetic intrinsics set is made."""
@@ -241,6 +278,8 @@ class IntrinsicsPreset:
     n_glare: int = 0
     n_partial: int = 0
     clutter: bool = False
+    #: degrade every view as a real photo is (:func:`photo_degrade`) and write JPEG
+    photo: bool = False
 
 
 _CAM_720 = CameraModel(
@@ -284,6 +323,11 @@ INTRINSICS_PRESETS: dict[str, IntrinsicsPreset] = {
     ),
     # Good views in a cluttered scene (detection cost as in real images).
     "clutter": IntrinsicsPreset(camera=_CAM_720, clutter=True),
+    # The same views as a phone or industrial camera delivers them: random defocus and
+    # motion blur, vignetting, signal-dependent noise, JPEG (photo_degrade).
+    "photo": IntrinsicsPreset(
+        camera=_CAM_720, clutter=True, noise_sigma=0.0, blur_sigma_px=0.0, photo=True
+    ),
     # An 800x503 Kannala-Brandt fisheye (~160° across), boards held close so that the
     # periphery, where the distortion is strongest, is covered (as in ROS's fisheye set).
     "fisheye": IntrinsicsPreset(
@@ -344,10 +388,24 @@ def make_intrinsics_dataset(
             clutter=p.clutter,
         )
         name = f"view_{i:02d}"
-        with atomic_path(out / "images" / f"{name}.{image_format}") as tmp:
-            if not cv2.imwrite(str(tmp), img):
+        params: list[int] = []
+        fmt = image_format
+        photo: dict[str, float] = {}
+        if p.photo:
+            img, photo = photo_degrade(img, rng)
+            fmt = "jpg"
+            params = [cv2.IMWRITE_JPEG_QUALITY, int(photo["jpeg_quality"])]
+        with atomic_path(out / "images" / f"{name}.{fmt}") as tmp:
+            if not cv2.imwrite(str(tmp), img, params):
                 raise InputError(f"could not write {tmp}")
-        views.append({"name": name, "condition": kind, "T_cam_target": T.tolist()})
+        views.append(
+            {
+                "name": name,
+                "condition": kind,
+                "T_cam_target": T.tolist(),
+                **({"photo": photo} if photo else {}),
+            }
+        )
     save_camera(out / "camera_true.yaml", p.camera, extra=prov)
     write_yaml(out / "target.yaml", {**spec.to_dict(), **prov})
     truth = {
