@@ -480,8 +480,6 @@ def _checkerboard(
 ) -> tuple[Any, ...] | _Miss:
     """The whole board by the classic detector and/or the sector detector (the less noisy
     lattice wins), in canonical orientation; else a partial lattice."""
-    import cv2
-
     assert spec.inner_corners and spec.square_size_m
     cols, rows = spec.inner_corners
     grid = (
@@ -552,7 +550,7 @@ def _sector_corners(
     x1, y1 = np.minimum(np.ceil(near.max(axis=0) + 1.5 * spacing).astype(int) + 1, (w, h))
     crop = np.ascontiguousarray(cv2.equalizeHist(gray)[y0:y1, x0:x1])
     ok, c = cv2.findChessboardCornersSB(crop, size, flags=flags)
-    return c.reshape(-1, 2).astype(float) + (x0, y0) if ok else None
+    return c.reshape(-1, 2).astype(float) + np.array([x0, y0], float) if ok else None
 
 
 def _classic_corners(

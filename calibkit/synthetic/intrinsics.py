@@ -245,8 +245,10 @@ def photo_degrade(img: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray
         k = int(np.ceil(length)) | 1
         kern = np.zeros((k, k), np.float32)
         c = k // 2
-        for t in np.linspace(-length / 2, length / 2, 4 * k):
-            kern[int(round(c + t * np.sin(ang))), int(round(c + t * np.cos(ang)))] = 1.0
+        t = np.linspace(-length / 2, length / 2, 4 * k)
+        kern[np.rint(c + t * np.sin(ang)).astype(int), np.rint(c + t * np.cos(ang)).astype(int)] = (
+            1.0
+        )
         f = cv2.filter2D(f, -1, kern / kern.sum())
         par["motion_blur_px"] = length
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
