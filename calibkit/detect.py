@@ -312,6 +312,22 @@ def _sample(gray: np.ndarray, H: np.ndarray, gx: float, gy: float) -> float:
     return float(gray[vi - 1 : vi + 2, ui - 1 : ui + 2].mean())
 
 
+def _samples(gray: np.ndarray, H: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """:func:`_sample` at many lattice points ``g`` (n, 2) at once (NaN outside)."""
+    p = np.column_stack([g, np.ones(len(g))]) @ H.T
+    uv = np.rint(p[:, :2] / p[:, 2:3])
+    h, w = gray.shape
+    ok = (uv[:, 0] >= 1) & (uv[:, 0] < w - 1) & (uv[:, 1] >= 1) & (uv[:, 1] < h - 1)
+    out = np.full(len(g), np.nan)
+    u, v = uv[ok, 0].astype(int), uv[ok, 1].astype(int)
+    acc = np.zeros(len(u))
+    for dv in (-1, 0, 1):
+        for du in (-1, 0, 1):
+            acc += gray[v + dv, u + du]
+    out[ok] = acc / 9.0
+    return out
+
+
 # --------------------------------------------------------------------------- per-image detection
 
 
@@ -388,30 +404,29 @@ def _pattern_continues(
     board's outer square against its margin scores ~0.5, background anything at random.
     A side continues when at least 80 % of its positions in view score above 0.75."""
     H = homography_dlt(grid, pts)
-    inside = [_sample(gray, H, c + 0.5, r + 0.5) for c in range(nc - 1) for r in range(nr - 1)]
-    inside = [v for v in inside if np.isfinite(v)]
+    cells = np.array([(c + 0.5, r + 0.5) for c in range(nc - 1) for r in range(nr - 1)])
+    inside = _samples(gray, H, cells)
+    inside = inside[np.isfinite(inside)]
     if len(inside) < 4:
         return None
-    contrast = percentile(inside, 90) - percentile(inside, 10)
+    contrast = float(np.percentile(inside, 90) - np.percentile(inside, 10))
     if contrast <= 0:
         return None
     q = 0.3  # quadrant offset, squares
-    sides: dict[str, list[tuple[float, float]]] = {
-        "first row": [(float(c), -1.0) for c in range(nc)],
-        "last row": [(float(c), float(nr)) for c in range(nc)],
-        "first column": [(-1.0, float(r)) for r in range(nr)],
-        "last column": [(float(nc), float(r)) for r in range(nr)],
+    sides = {
+        "first row": np.array([(c, -1.0) for c in range(nc)], float),
+        "last row": np.array([(c, nr) for c in range(nc)], float),
+        "first column": np.array([(-1.0, r) for r in range(nr)], float),
+        "last column": np.array([(nc, r) for r in range(nr)], float),
     }
     for side, where in sides.items():
-        scores = []
-        for gx, gy in where:
-            a, b_, c_, d = (
-                _sample(gray, H, gx + dx, gy + dy)
-                for dx, dy in ((-q, -q), (q, -q), (-q, q), (q, q))
-            )
-            if np.isfinite([a, b_, c_, d]).all():
-                scores.append(abs((a + d) - (b_ + c_)) / (2 * contrast))
-        if len(scores) >= 3 and np.mean(np.array(scores) > 0.75) >= 0.8:
+        a, b, c, d = (
+            _samples(gray, H, where + np.array([dx, dy]))
+            for dx, dy in ((-q, -q), (q, -q), (-q, q), (q, q))
+        )
+        ok = np.isfinite(a) & np.isfinite(b) & np.isfinite(c) & np.isfinite(d)
+        scores = np.abs((a + d) - (b + c))[ok] / (2 * contrast)
+        if len(scores) >= 3 and np.mean(scores > 0.75) >= 0.8:
             return side
     return None
 
@@ -493,6 +508,8 @@ def _checkerboard(
     if opts.detector in ("auto", "classic"):
         ok, c = _find_classic(gray, (cols, rows), first=True)
         if not ok and opts.detector == "auto" and opts.allow_partial:
+            # before the full-size search: on a board of the wrong size that one costs
+            # seconds per 1928x1208 image, the probe 0.1-0.2 s
             miss = _size_probe(gray, cols, rows)
             if miss is not None:
                 return miss
