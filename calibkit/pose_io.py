@@ -84,6 +84,13 @@ def detect_pose_format(path: str | os.PathLike[str], *, output: bool = False) ->
     ext = p.suffix.lower()
     if ext == ".csv":
         return "csv"
+    if ext == ".txt" and not output and p.is_file():
+        from calibkit.camera._files import is_rs_enumerate_text
+        from calibkit.paths import input_file
+
+        with open(input_file(p, "file"), encoding="utf-8", errors="replace") as fh:
+            if is_rs_enumerate_text(fh.read(1 << 20)):
+                return None  # rs-enumerate-devices -c: a camera file
     if ext == ".txt":
         raise InputError(
             f"{p}: a .txt pose file may be TUM, KITTI or 4x4 matrices; say which with --{'to' if output else 'from'} tum|kitti|matrix4x4"

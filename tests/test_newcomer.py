@@ -111,3 +111,69 @@ def test_clean_handeye_sets_keep_their_stations_and_corrupted_ones_are_found() -
         found += clean[i].id in {e.id for e in res.excluded}
     assert lost <= 0.02 * n_sets + 1, lost  # 2 % of 80 sets, plus one for the draw
     assert found >= 0.98 * n_sets, found
+
+
+RS_ENUMERATE = """Device info:
+    Name                          : \tIntel RealSense D435I
+    Serial Number                 : \t123456789012
+
+Intrinsic Parameters:
+
+ Intrinsic of "Depth" / 1280x720 / {Z16}
+  Width:      \t1280
+  Height:     \t720
+  PPX:        \t636.872924804688
+  PPY:        \t362.549957275391
+  Fx:         \t641.552734375
+  Fy:         \t641.552734375
+  Distortion: \tBrown Conrady
+  Coeffs:     \t0  \t0  \t0  \t0  \t0
+  FOV (deg):  \t89.85 x 58.62
+
+ Intrinsic of "Color" / 1280x720 / {YUYV/BGR8/RGBA8/BGRA8/Y16/RGB8/RAW16}
+  Width:      \t1280
+  Height:     \t720
+  PPX:        \t641.691955566406
+  PPY:        \t365.293914794922
+  Fx:         \t909.304748535156
+  Fy:         \t908.937072753906
+  Distortion: \tInverse Brown Conrady
+  Coeffs:     \t0  \t0  \t0  \t0  \t0
+  FOV (deg):  \t69.59 x 43.2
+
+ Intrinsic of "Infrared 1" / 848x480 / {Y8/UYVY}
+Intrinsic NOT available!
+
+Motion Intrinsic Parameters:
+
+Motion Intrinsic of "Accel"\t  MOTION_XYZ32F
+Bias Variances: \t0.000000000000000  0.000000000000000  0.000000000000000
+"""
+
+
+def test_rs_enumerate_devices_text_is_a_camera_file(tmp_path: Path) -> None:
+    """The text ``rs-enumerate-devices -c`` prints (the layout of librealsense's
+    tools/enumerate-devices), as the guide says to save it."""
+    from calibkit.camera import load_camera, load_camera_document
+
+    src = tmp_path / "rs_intrinsics.txt"
+    src.write_text(RS_ENUMERATE)
+    code, _, err = run_cli("convert", str(src), str(tmp_path / "c.yaml"))
+    assert code == 2 and "several streams" in err and "Color 1280x720" in err, err
+    code, _, err = run_cli(
+        "convert", str(src), str(tmp_path / "c.yaml"), "--camera-name", "Color 1280x720"
+    )
+    assert code == 0, err
+    cam = load_camera(tmp_path / "c.yaml")
+    assert (cam.width, cam.height, cam.model) == (1280, 720, "plumb_bob")
+    assert abs(cam.fx - 909.304748535156) < 1e-9 and abs(cam.cy - 365.293914794922) < 1e-9
+    depth = load_camera_document(src, camera_name="depth")[0]
+    assert abs(depth.fx - 641.552734375) < 1e-12
+    code, _, err = run_cli(
+        "convert", str(tmp_path / "c.yaml"), str(tmp_path / "back.txt"), "--to", "rs-enumerate"
+    )
+    assert code == 2 and "read, not written" in err
+    # a .txt that is not rs-enumerate output still asks for its pose format
+    (tmp_path / "poses.txt").write_text("1 0 0 0 0 0 0 1\n")
+    code, _, err = run_cli("convert", str(tmp_path / "poses.txt"), str(tmp_path / "p.csv"))
+    assert code == 2 and "tum|kitti|matrix4x4" in err

@@ -13,6 +13,8 @@ name           suffixes         content
 ``opencv``     .xml .yaml .yml  OpenCV FileStorage (``%YAML:1.0``, ``!!opencv-matrix``)
 ``json``       .json            the ROS/calibkit keys as JSON (a RealSense dict is read too)
 ``realsense``  .json            RealSense SDK intrinsics (``fx fy ppx ppy model coeffs``)
+``rs-enumerate`` .txt           ``rs-enumerate-devices -c`` output (read only; ``--camera-name
+                                "Color 1280x720"`` picks a stream and resolution)
 ``kalibr``     .yaml .yml       Kalibr camchain (``camN: intrinsics, distortion_model``)
 ``mrcal``      .cameramodel     mrcal's text model (PINHOLE, OPENCV4/5/8)
 ``visp``       .xml             ViSP ``vpXmlParserCamera`` (perspectiveProjWith/Without…)
@@ -26,8 +28,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -1005,6 +1008,86 @@ def _read_mrcal(probe: Probe, camera_name: str | None) -> tuple[CameraModel, dic
     return camera_from_mrcal_text(probe.text, source=str(probe.path)), {}
 
 
+_RS_BLOCK = re.compile(r'^\s*Intrinsic of "([^"]+)" / (\d+)x(\d+) / \{([^}]*)\}\s*$', re.M)
+
+
+def is_rs_enumerate_text(text: str) -> bool:
+    """True for the output of ``rs-enumerate-devices -c`` (its intrinsics section)."""
+    return _RS_BLOCK.search(text) is not None
+
+
+def _rs_blocks(text: str) -> list[tuple[str, int, int, dict[str, str]]]:
+    """(stream, width, height, fields) of every intrinsics block with values."""
+    out = []
+    matches = list(_RS_BLOCK.finditer(text))
+    for k, m in enumerate(matches):
+        end = matches[k + 1].start() if k + 1 < len(matches) else len(text)
+        body = text[m.end() : end]
+        fields: dict[str, str] = {}
+        for line in body.splitlines():
+            key, sep, val = line.strip().partition(":")
+            if not sep:
+                if line.strip():
+                    break  # the next section ("Motion Intrinsic Parameters", …)
+                continue
+            if key in fields or not key:
+                break
+            fields[key.strip()] = val.strip()
+        if "Fx" in fields:
+            out.append((m.group(1), int(m.group(2)), int(m.group(3)), fields))
+    return out
+
+
+def _read_rs_enumerate(probe: Probe, camera_name: str | None) -> tuple[CameraModel, dict[str, Any]]:
+    src = str(probe.path)
+    blocks = _rs_blocks(probe.text)
+    if not blocks:
+        raise InputError(
+            f"{src}: rs-enumerate-devices output without intrinsic values ('Intrinsic NOT available')"
+        )
+    labels = [f"{s} {w}x{h}" for s, w, h, _ in blocks]
+    pick = blocks
+    if camera_name is not None:
+        want = camera_name.strip().lower()
+        pick = [
+            b
+            for b, lab in zip(blocks, labels, strict=True)
+            if lab.lower() == want or b[0].lower() == want
+        ]
+    if len(pick) != 1:
+        shown = ", ".join(dict.fromkeys(labels))
+        what = (
+            "no stream matches --camera-name"
+            if camera_name is not None and not pick
+            else "several streams"
+        )
+        raise InputError(
+            f'{src}: {what}; pick one with --camera-name "STREAM WxH" (e.g. "{labels[0]}"): {shown}'
+        )
+    stream, w, h, f = pick[0]
+    missing = [k for k in ("Fx", "Fy", "PPX", "PPY") if k not in f]
+    if missing:
+        raise InputError(f"{src}: intrinsics of {stream} {w}x{h} lack {', '.join(missing)}")
+    try:
+        values = {k.lower(): float(f[k]) for k in ("Fx", "Fy", "PPX", "PPY")}
+        coeffs = [float(c) for c in f.get("Coeffs", "0 0 0 0 0").split()]
+    except ValueError:
+        raise InputError(
+            f"{src}: intrinsics of {stream} {w}x{h}: a value is not a number"
+        ) from None
+    d: dict[str, Any] = {
+        "width": w, "height": h, **values, "model": f.get("Distortion", "Brown Conrady"), "coeffs": coeffs,
+    }  # fmt: skip
+    cam = CameraModel.from_realsense(d, source=f"{src} ({stream} {w}x{h})")
+    return replace(cam, name=f"realsense_{stream.lower().replace(' ', '_')}_{w}x{h}"), {}
+
+
+def _write_rs_enumerate(path: Path, camera: CameraModel, extra: dict[str, Any]) -> None:
+    raise InputError(
+        f"{path}: rs-enumerate-devices text is read, not written; write .yaml (ROS) or .json (RealSense)"
+    )
+
+
 # --------------------------------------------------------------------------- the formats
 
 for _f in (
@@ -1016,6 +1099,8 @@ for _f in (
                  writes_suffixes=(".json",)),
     CameraFormat("realsense", (".json",), "RealSense SDK intrinsics JSON", _read_json,
                  _write_realsense),
+    CameraFormat("rs-enumerate", (".txt",), "rs-enumerate-devices -c text (read only)",
+                 _read_rs_enumerate, _write_rs_enumerate),
     CameraFormat("kalibr", (".yaml", ".yml"), "Kalibr camchain YAML", _read_kalibr,
                  _write_kalibr, sniff=_is_kalibr),
     CameraFormat("mrcal", (".cameramodel",), "mrcal .cameramodel", _read_mrcal,
