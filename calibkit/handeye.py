@@ -414,9 +414,12 @@ def diagnose_motions(
             f"add stations rotated about the camera's {_axis_name(weakest)} axis by 30° or more"
         )
     near = int(np.sum(ang > np.radians(170)))
-    if near:
+    # Left out quietly while they are few: random station orientations put a few percent
+    # of the pairs beyond 170° (6 of 105 on a clean 15-station rehearsal) and cost nothing.
+    if near > 0.2 * len(ang):
         warnings.append(
-            f"{near} station pairs differ by more than 170° (screw axis ill-defined); they are left out of the closed forms"
+            f"{near} of {len(ang)} station pairs differ by more than 170° (screw axis ill-defined); they are "
+            "left out of the closed forms: rotate less between some stations (30-90°)"
         )
     if max_deg < 20:
         warnings.append(

@@ -177,3 +177,39 @@ def test_rs_enumerate_devices_text_is_a_camera_file(tmp_path: Path) -> None:
     (tmp_path / "poses.txt").write_text("1 0 0 0 0 0 0 1\n")
     code, _, err = run_cli("convert", str(tmp_path / "poses.txt"), str(tmp_path / "p.csv"))
     assert code == 2 and "tum|kitti|matrix4x4" in err
+
+
+def test_synth_handeye_mount_rehearses_a_papers_rig(tmp_path: Path) -> None:
+    """--mount: the paper's hand-eye (muskmelon: t = (-110, 50, -26) mm) as the truth, and
+    a clean rehearsal without a WARNING."""
+    import numpy as np
+
+    mount = tmp_path / "paper.yaml"
+    mount.write_text(
+        "kind: handeye\nsetup: eye-in-hand\nT_ee_cam:\n  translation_m: [-0.110, 0.050, -0.026]\n"
+        "  quaternion_xyzw: [0.0, 0.0, 0.7071067811865476, 0.7071067811865476]\n"
+    )
+    d = tmp_path / "he"
+    code, _, err = run_cli(
+        "synth", "handeye", "--setup", "eye-in-hand", "--out", str(d), "--mount", str(mount)
+    )
+    assert code == 0, err
+    truth = yaml.safe_load((d / "truth.yaml").read_text())
+    T = np.array(truth["T_ee_cam"])
+    assert np.allclose(T[:3, 3], [-0.110, 0.050, -0.026]) and np.allclose(
+        T[:3, :3], [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    )
+    code, _, err = run_cli("handeye", "--setup", "eye-in-hand", "--robot-poses", str(d / "robot_poses.csv"),
+                           "--target-poses", str(d / "target_poses.csv"), "-o", str(tmp_path / "he.yaml"))  # fmt: skip
+    assert code == 0 and "WARNING" not in err, err
+    code, _, err = run_cli(
+        "synth",
+        "handeye",
+        "--setup",
+        "eye-to-hand",
+        "--out",
+        str(tmp_path / "x"),
+        "--mount",
+        str(mount),
+    )
+    assert code == 2 and "eye-to-hand" in err

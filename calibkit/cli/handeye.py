@@ -452,12 +452,20 @@ Examples:
     "(typical: joint offsets 0.1-0.5°, lengths 0.2-1 mm; plus encoder noise): writes joints.csv, "
     "target_poses.csv and truth.yaml with the true row errors, for calibkit robot calibrate.",
 )
+@click.option(
+    "--mount",
+    "mount_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The true camera mount (T_ee_cam eye-in-hand, T_base_cam eye-to-hand) from a hand-eye "
+    "file, e.g. the one a paper prints: a rehearsal of that rig (pose-level stations).",
+)
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @force_option
 @click.pass_obj
 def synth_handeye(
     obj, setup, out_dir, stations, regime, corrupt, render_images, camera_path, target_path,
-    robot_name, base_frame, tip_frame, distance_m, verify_stations, kinematic_error, seed, force,
+    robot_name, base_frame, tip_frame, distance_m, verify_stations, kinematic_error, mount_path,
+    seed, force,
 ) -> None:  # fmt: skip
     """Write robot_poses.csv and target_poses.csv with a known X and Z (truth.yaml); with
     --images, the station images instead of the board poses; with --kinematic-error, the
@@ -485,14 +493,23 @@ def synth_handeye(
         obj.summary([f"wrote {stations} stations of {robot.name} with {kinematic_error} kinematic errors to {out_dir} "
                      f"(joints.csv, {meas}, robot_poses.csv from the nominal table; truth in truth.yaml)"])  # fmt: skip
         return
+    if mount_path is not None and (render_images or kinematic_error is not None):
+        raise InputError("--mount applies to pose-level stations (not --images, --kinematic-error)")
     if not render_images:
         extra = [n for n, v in (("--camera", camera_path), ("--target", target_path), ("--robot", robot_name), ("--base-frame", base_frame), ("--tip-frame", tip_frame), ("--distance-m", distance_m)) if v]  # fmt: skip
         if extra:
             raise InputError(f"{', '.join(extra)} apply to --images (rendered stations)")
-        with atomic_dir(out_dir, force=force) as tmp:
+        X = None
+        if mount_path is not None:
+            from calibkit.handeye import read_handeye_file
+
+            _, X, _ = read_handeye_file(
+                mount_path, kinds=("handeye", "handeye_truth", "synth_handeye"), setup=setup
+            )
+        with atomic_dir(out_dir, force=force, inputs=[mount_path]) as tmp:
             truth = make_handeye_dataset(
                 tmp, setup, stations, rng, regime=regime, corrupt=corrupt, n_verify=verify_stations,
-                provenance=obj.provenance(),
+                X=X, provenance=obj.provenance([mount_path]),
             )  # fmt: skip
         bad = ", ".join(truth["corrupted_stations"]) or "none"
         held = f" and {verify_stations} to {Path(out_dir) / 'verify'}" if verify_stations else ""

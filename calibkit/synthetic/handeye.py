@@ -146,10 +146,12 @@ def make_handeye_dataset(
     regime: str = "camera-noise",
     corrupt: int = 0,
     n_verify: int = 0,
+    X: np.ndarray | None = None,
     provenance: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Write ``robot_poses.csv`` (``T_base_ee``), ``target_poses.csv`` (``T_cam_target``)
-    and ``truth.yaml`` (the true X and Z, the noise, the corrupted stations). ``corrupt``
+    and ``truth.yaml`` (the true X and Z, the noise, the corrupted stations). ``X``: the
+    camera mount to use (``T_ee_cam`` / ``T_base_cam``; default calibkit's fixed one). ``corrupt``
     stations get a robot pose off by 5° / 20 mm (a wrong joint log). ``n_verify`` more
     stations with the same X, Z and noise (never corrupted) go to ``verify/`` (ids
     ``v00``…), for ``calibkit handeye verify``. Returns the truth."""
@@ -163,7 +165,7 @@ def make_handeye_dataset(
         )
     nz = HANDEYE_REGIMES.get(regime, {"robot": (0.0, 0.0), "camera": (0.0, 0.0)})
     st_all, truth = synth_handeye_stations(
-        setup, n_stations + n_verify, rng, robot_noise=nz["robot"], camera_noise=nz["camera"]
+        setup, n_stations + n_verify, rng, robot_noise=nz["robot"], camera_noise=nz["camera"], X=X
     )
     st, held = st_all[:n_stations], st_all[n_stations:]
     bad = (
