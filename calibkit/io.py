@@ -527,6 +527,19 @@ _MATRIX_COLS = tuple(f"m{r}{c}" for r in range(4) for c in range(4))
 _EULER_RE = re.compile(r"^euler_([A-Za-z]{3})_([123])_(deg|rad)$")
 
 
+def _unique_ids(table: CsvTable) -> tuple[str, ...]:
+    """The ``id`` column, every id non-empty and unique (the line of a repeat named)."""
+    ids = tuple(table.column("id"))
+    seen: dict[str, int] = {}
+    for i, line in zip(ids, table.lines, strict=True):
+        if not i:
+            raise InputError(f"{table.source}: line {line}: empty id")
+        if i in seen:
+            raise InputError(f"{table.source}: line {line}: id {i!r} repeats line {seen[i]}")
+        seen[i] = line
+    return ids
+
+
 def _translation_columns(
     header: Sequence[str], unit: str | None, source: str
 ) -> tuple[list[str], float]:
@@ -588,16 +601,7 @@ def read_poses_csv(
     header = table.header
     if not table.rows:
         raise InputError(f"{src}: no pose rows under the header")
-    ids: tuple[str, ...] | None = None
-    if "id" in header:
-        ids = tuple(table.column("id"))
-        seen: dict[str, int] = {}
-        for i, line in zip(ids, table.lines, strict=True):
-            if not i:
-                raise InputError(f"{src}: line {line}: empty id")
-            if i in seen:
-                raise InputError(f"{src}: line {line}: id {i!r} repeats line {seen[i]}")
-            seen[i] = line
+    ids = _unique_ids(table) if "id" in header else None
     n = len(table.rows)
     euler_cols = sorted(
         (m.group(2), h, m.group(1), m.group(3)) for h in header if (m := _EULER_RE.match(h))
@@ -684,14 +688,7 @@ def read_positions_csv(
             f"found: {', '.join(table.header)}"
         )
     cols, scale = _translation_columns(table.header, unit, src)
-    ids = tuple(table.column("id"))
-    seen: dict[str, int] = {}
-    for i, line in zip(ids, table.lines, strict=True):
-        if not i:
-            raise InputError(f"{src}: line {line}: empty id")
-        if i in seen:
-            raise InputError(f"{src}: line {line}: id {i!r} repeats line {seen[i]}")
-        seen[i] = line
+    ids = _unique_ids(table)
     P = table.floats(cols) * scale
     far = np.nonzero(np.linalg.norm(P, axis=1) > MAX_POSITION_M)[0]
     if len(far):
