@@ -811,6 +811,38 @@ def parse_range(spec: str | None, option: str, *, lo: float = 0.0) -> tuple[floa
     return a, b
 
 
+def synth_handeye_poses(
+    out_dir: str | os.PathLike[str],
+    setup: str,
+    n_stations: int,
+    rng: Any,
+    *,
+    regime: str = "camera-noise",
+    corrupt: int = 0,
+    n_verify: int = 0,
+    mount: str | os.PathLike[str] | None = None,
+    force: bool = False,
+    provenance: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """``calibkit synth handeye`` (pose level): stations with a known X and Z, the camera
+    mount X from a hand-eye file ``mount`` when given (a paper's rig)."""
+    from calibkit.paths import atomic_dir
+    from calibkit.synthetic import make_handeye_dataset
+
+    X = None
+    if mount is not None:
+        from calibkit.handeye import read_handeye_file
+
+        _, X, _ = read_handeye_file(
+            mount, kinds=("handeye", "handeye_truth", "synth_handeye"), setup=setup
+        )
+    with atomic_dir(out_dir, force=force, inputs=[mount]) as tmp:
+        return make_handeye_dataset(
+            tmp, setup, n_stations, rng, regime=regime, corrupt=corrupt, n_verify=n_verify,
+            X=X, provenance=provenance,
+        )  # fmt: skip
+
+
 def synth_handeye_images(
     out_dir: str | os.PathLike[str],
     setup: str,

@@ -471,7 +471,6 @@ def synth_handeye(
     --images, the station images instead of the board poses; with --kinematic-error, the
     joint log of an arm whose real kinematics differ from its table."""
     from calibkit.io import atomic_dir
-    from calibkit.synthetic import make_handeye_dataset
 
     rng = np.random.default_rng(seed)
     if setup == "tracker" and kinematic_error is None:
@@ -499,18 +498,12 @@ def synth_handeye(
         extra = [n for n, v in (("--camera", camera_path), ("--target", target_path), ("--robot", robot_name), ("--base-frame", base_frame), ("--tip-frame", tip_frame), ("--distance-m", distance_m)) if v]  # fmt: skip
         if extra:
             raise InputError(f"{', '.join(extra)} apply to --images (rendered stations)")
-        X = None
-        if mount_path is not None:
-            from calibkit.handeye import read_handeye_file
+        from calibkit.workflows import synth_handeye_poses
 
-            _, X, _ = read_handeye_file(
-                mount_path, kinds=("handeye", "handeye_truth", "synth_handeye"), setup=setup
-            )
-        with atomic_dir(out_dir, force=force, inputs=[mount_path]) as tmp:
-            truth = make_handeye_dataset(
-                tmp, setup, stations, rng, regime=regime, corrupt=corrupt, n_verify=verify_stations,
-                X=X, provenance=obj.provenance([mount_path]),
-            )  # fmt: skip
+        truth = synth_handeye_poses(
+            out_dir, setup, stations, rng, regime=regime, corrupt=corrupt, n_verify=verify_stations,
+            mount=mount_path, force=force, provenance=obj.provenance([mount_path]),
+        )  # fmt: skip
         bad = ", ".join(truth["corrupted_stations"]) or "none"
         held = f" and {verify_stations} to {Path(out_dir) / 'verify'}" if verify_stations else ""
         obj.summary([f"wrote {stations} stations to {out_dir}{held} ({regime}; corrupted: {bad})"])
