@@ -821,13 +821,32 @@ def synth_handeye_poses(
     corrupt: int = 0,
     n_verify: int = 0,
     mount: str | os.PathLike[str] | None = None,
+    stream_offset_s: float | None = None,
     force: bool = False,
     provenance: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """``calibkit synth handeye`` (pose level): stations with a known X and Z, the camera
-    mount X from a hand-eye file ``mount`` when given (a paper's rig)."""
+    mount X from a hand-eye file ``mount`` when given (a paper's rig); with
+    ``stream_offset_s`` (``--stream``) the time-stamped streams of a session over
+    ``n_stations`` stops instead, the robot clock ahead by that offset."""
     from calibkit.paths import atomic_dir
     from calibkit.synthetic import make_handeye_dataset
+
+    if stream_offset_s is not None:
+        from calibkit.synthetic.handeye import make_handeye_stream_dataset
+
+        if mount is not None or corrupt or n_verify or regime != "camera-noise":
+            raise InputError(
+                "--stream writes a clean session (no --mount, --corrupt, --verify-stations, --regime)"
+            )
+        if abs(stream_offset_s) > 0.5:
+            raise InputError(
+                f"--offset-s {stream_offset_s:g}: keep the clock offset within ±0.5 s (what handeye stream searches)"
+            )
+        with atomic_dir(out_dir, force=force) as tmp:
+            return make_handeye_stream_dataset(
+                tmp, setup, rng, n_poses=n_stations, offset_s=stream_offset_s, provenance=provenance
+            )
 
     X = None
     if mount is not None:

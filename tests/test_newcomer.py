@@ -213,3 +213,27 @@ def test_synth_handeye_mount_rehearses_a_papers_rig(tmp_path: Path) -> None:
         str(mount),
     )
     assert code == 2 and "eye-to-hand" in err
+
+
+def test_synth_handeye_stream_rehearses_handeye_stream(tmp_path: Path) -> None:
+    """synth handeye --stream writes the TUM streams handeye stream reads; the clock offset
+    and X come back (0.05° / 0.3 mm board noise: the offset to a few ms, X within 1 mm)."""
+    import numpy as np
+
+    d = tmp_path / "st"
+    code, _, err = run_cli("synth", "handeye", "--setup", "eye-to-hand", "--out", str(d), "--stream", "--offset-s=-0.15",
+                           "--stations", "12", "--seed", "4")  # fmt: skip
+    assert code == 0, err
+    code, _, err = run_cli("handeye", "stream", "--setup", "eye-to-hand", "--robot-stream", str(d / "robot.tum"),
+                           "--target-stream", str(d / "board.tum"), "-o", str(tmp_path / "he.yaml"))  # fmt: skip
+    assert code == 0, err
+    got = yaml.safe_load((tmp_path / "he.yaml").read_text())
+    truth = yaml.safe_load((d / "truth.yaml").read_text())
+    assert abs(got["stream"]["clock_offset_s"] - -0.15) < 0.005
+    T = np.array(
+        got["T_base_cam"]["matrix"] if isinstance(got["T_base_cam"], dict) else got["T_base_cam"]
+    )
+    assert np.linalg.norm(T[:3, 3] - np.array(truth["T_base_cam"])[:3, 3]) < 1e-3
+    code, _, err = run_cli("synth", "handeye", "--setup", "eye-in-hand", "--out", str(tmp_path / "x"), "--stream",
+                           "--corrupt", "2")  # fmt: skip
+    assert code == 2 and "clean session" in err

@@ -4,54 +4,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation, Slerp
 
 from calibkit.errors import DegenerateError
 from calibkit.geometry import (
-    invert_transform,
-    make_transform,
-    matrix_from_rotvec,
     transform_distance,
 )
 from calibkit.handeye import calibrate_handeye
 from calibkit.posestream import estimate_stream_offset, stations_from_streams
-from calibkit.synthetic import synth_handeye_stations
+from calibkit.synthetic.handeye import synth_handeye_streams
 
 
 def _streams(setup: str, seed: int, offset: float, pause: float = 1.0, move: float = 1.5):
     """A robot visiting 12 poses, pausing at each; robot stream 200 Hz on its clock, board
     stream 20 Hz on the camera clock (t_robot = t_camera + offset), board noise."""
-    rng = np.random.default_rng(seed)
-    st, truth = synth_handeye_stations(setup, 12, rng)
-    P = np.array([s.T_base_ee for s in st])
-    key_t, key_T = [], []
-    t = 0.0
-    for k in range(len(P)):
-        key_t += [t, t + pause]
-        key_T += [P[k], P[k]]
-        t += pause + move
-    key_t, key_T = np.array(key_t), np.array(key_T)
-    tr = np.arange(0, key_t[-1], 1 / 200)
-    # smooth moves: slerp between consecutive keys with a smoothstep time warp
-    seg = np.clip(np.searchsorted(key_t, tr, side="right") - 1, 0, len(key_t) - 2)
-    u = (tr - key_t[seg]) / (key_t[seg + 1] - key_t[seg])
-    u = u * u * (3 - 2 * u)
-    Tr = np.empty((len(tr), 4, 4))
-    for k in np.unique(seg):
-        m = seg == k
-        sl = Slerp([0, 1], Rotation.from_matrix(key_T[k : k + 2, :3, :3]))
-        Tr[m, :3, :3] = sl(u[m]).as_matrix()
-        Tr[m, :3, 3] = (1 - u[m])[:, None] * key_T[k, :3, 3] + u[m][:, None] * key_T[k + 1, :3, 3]
-        Tr[m, 3] = (0, 0, 0, 1)
-    tc = np.arange(0.05, key_t[-1] - 0.2 - offset, 1 / 20)
-    Tbe = np.array([Tr[min(round((x + offset) * 200), len(tr) - 1)] for x in tc])
-    M = Tbe if setup == "eye-in-hand" else invert_transform(Tbe)
-    N = invert_transform(truth["X"]) @ invert_transform(M) @ truth["Z"]
-    for k in range(len(N)):
-        N[k] = N[k] @ make_transform(
-            matrix_from_rotvec(rng.normal(0, np.radians(0.05), 3)), rng.normal(0, 3e-4, 3)
-        )
-    return tr, Tr, tc, N, truth
+    s = synth_handeye_streams(
+        setup, np.random.default_rng(seed), offset_s=offset, pause_s=pause, move_s=move
+    )
+    return s["t_robot"], s["T_base_ee"], s["t_cam"], s["T_cam_target"], {"X": s["X"], "Z": s["Z"]}
 
 
 @pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])

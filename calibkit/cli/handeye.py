@@ -372,6 +372,28 @@ def handeye_verify(
         raise click.exceptions.Exit(3)
 
 
+def _synth_kinematic(obj, out_dir, robot, robot_name, setup, stations, rng, level, force) -> None:  # fmt: skip
+    """``synth handeye --kinematic-error``: the dataset and its summary."""
+    from calibkit.io import atomic_dir
+    from calibkit.synthetic.kinematic import make_kinematic_dataset
+
+    with atomic_dir(out_dir, force=force) as tmp:
+        make_kinematic_dataset(tmp, robot, setup, stations, rng, level=level,
+                               provenance=obj.provenance([robot_file(robot_name)]))  # fmt: skip
+    meas = "positions.csv (tracker, mm)" if setup == "tracker" else "target_poses.csv"
+    obj.summary([f"wrote {stations} stations of {robot.name} with {level} kinematic errors to {out_dir} "
+                 f"(joints.csv, {meas}, robot_poses.csv from the nominal table; truth in truth.yaml)"])  # fmt: skip
+
+
+def _pose_summary(truth, out_dir, stations, regime, verify_stations, stream) -> str:  # fmt: skip
+    """The summary line of pose-level stations or streams."""
+    if stream:
+        return f"wrote robot.tum and board.tum ({stations} stops) to {out_dir}; truth in truth.yaml"
+    bad = ", ".join(truth["corrupted_stations"]) or "none"
+    held = f" and {verify_stations} to {Path(out_dir) / 'verify'}" if verify_stations else ""
+    return f"wrote {stations} stations to {out_dir}{held} ({regime}; corrupted: {bad})"
+
+
 @click.command(
     "handeye",
     epilog="""\b
@@ -459,20 +481,35 @@ Examples:
     help="The true camera mount (T_ee_cam eye-in-hand, T_base_cam eye-to-hand) from a hand-eye "
     "file, e.g. the one a paper prints: a rehearsal of that rig (pose-level stations).",
 )
+@click.option(
+    "--stream",
+    is_flag=True,
+    help="Write time-stamped streams instead (robot.tum 200 Hz, board.tum 20 Hz, a pause at "
+    "each of --stations stops): a rehearsal of calibkit handeye stream.",
+)
+@click.option(
+    "--offset-s",
+    "offset_s",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="With --stream: the robot clock ahead of the camera's by this much (s, within ±0.5).",
+)
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @force_option
 @click.pass_obj
 def synth_handeye(
     obj, setup, out_dir, stations, regime, corrupt, render_images, camera_path, target_path,
     robot_name, base_frame, tip_frame, distance_m, verify_stations, kinematic_error, mount_path,
-    seed, force,
+    stream, offset_s, seed, force,
 ) -> None:  # fmt: skip
     """Write robot_poses.csv and target_poses.csv with a known X and Z (truth.yaml); with
     --images, the station images instead of the board poses; with --kinematic-error, the
     joint log of an arm whose real kinematics differ from its table."""
-    from calibkit.io import atomic_dir
-
     rng = np.random.default_rng(seed)
+    stream_offset_s = offset_s if stream else None
+    if offset_s and not stream:
+        raise InputError("--offset-s goes with --stream")
     if setup == "tracker" and kinematic_error is None:
         raise InputError(
             "--setup tracker writes tracker stations of a kinematic calibration: add --kinematic-error and --robot"
@@ -482,18 +519,17 @@ def synth_handeye(
             raise InputError(
                 "--kinematic-error writes pose-level stations of a --robot (not with --images)"
             )
-        from calibkit.synthetic.kinematic import make_kinematic_dataset
-
         robot = resolve_robot(robot_name, base_frame, tip_frame)
-        with atomic_dir(out_dir, force=force) as tmp:
-            make_kinematic_dataset(tmp, robot, setup, stations, rng, level=kinematic_error,
-                                   provenance=obj.provenance([robot_file(robot_name)]))  # fmt: skip
-        meas = "positions.csv (tracker, mm)" if setup == "tracker" else "target_poses.csv"
-        obj.summary([f"wrote {stations} stations of {robot.name} with {kinematic_error} kinematic errors to {out_dir} "
-                     f"(joints.csv, {meas}, robot_poses.csv from the nominal table; truth in truth.yaml)"])  # fmt: skip
+        _synth_kinematic(
+            obj, out_dir, robot, robot_name, setup, stations, rng, kinematic_error, force
+        )
         return
-    if mount_path is not None and (render_images or kinematic_error is not None):
-        raise InputError("--mount applies to pose-level stations (not --images, --kinematic-error)")
+    if (mount_path is not None or stream_offset_s is not None) and (
+        render_images or kinematic_error is not None
+    ):
+        raise InputError(
+            "--mount and --stream apply to pose-level stations (not --images, --kinematic-error)"
+        )
     if not render_images:
         extra = [n for n, v in (("--camera", camera_path), ("--target", target_path), ("--robot", robot_name), ("--base-frame", base_frame), ("--tip-frame", tip_frame), ("--distance-m", distance_m)) if v]  # fmt: skip
         if extra:
@@ -502,11 +538,10 @@ def synth_handeye(
 
         truth = synth_handeye_poses(
             out_dir, setup, stations, rng, regime=regime, corrupt=corrupt, n_verify=verify_stations,
-            mount=mount_path, force=force, provenance=obj.provenance([mount_path]),
+            mount=mount_path, stream_offset_s=stream_offset_s, force=force,
+            provenance=obj.provenance([mount_path]),
         )  # fmt: skip
-        bad = ", ".join(truth["corrupted_stations"]) or "none"
-        held = f" and {verify_stations} to {Path(out_dir) / 'verify'}" if verify_stations else ""
-        obj.summary([f"wrote {stations} stations to {out_dir}{held} ({regime}; corrupted: {bad})"])
+        obj.summary([_pose_summary(truth, out_dir, stations, regime, verify_stations, stream)])
         return
     from calibkit.workflows import synth_handeye_images
 

@@ -215,6 +215,100 @@ def make_handeye_dataset(
     return doc
 
 
+def synth_handeye_streams(
+    setup: str,
+    rng: np.random.Generator,
+    *,
+    n_poses: int = 12,
+    offset_s: float = 0.0,
+    pause_s: float = 1.0,
+    move_s: float = 1.5,
+    robot_rate_hz: float = 200.0,
+    camera_rate_hz: float = 20.0,
+    board_noise: tuple[float, float] = (0.05, 0.3),
+) -> dict[str, Any]:
+    """Time-stamped pose streams of a hand-eye session: the robot visits ``n_poses``
+    poses (:func:`synth_handeye_stations`), pausing ``pause_s`` at each and moving
+    ``move_s`` between them (slerp with a smoothstep time warp); its stream at
+    ``robot_rate_hz`` on its clock, the board's at ``camera_rate_hz`` on the camera clock
+    with t_robot = t_camera + ``offset_s``, board-pose noise (deg, mm; 1σ per axis).
+    Returns ``t_robot``, ``T_base_ee``, ``t_cam``, ``T_cam_target``, ``X``, ``Z``."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    from calibkit.geometry import invert_transform
+
+    st, truth = synth_handeye_stations(setup, n_poses, rng)
+    P = np.array([s.T_base_ee for s in st])
+    key_t, key_T = [], []
+    t = 0.0
+    for k in range(len(P)):
+        key_t += [t, t + pause_s]
+        key_T += [P[k], P[k]]
+        t += pause_s + move_s
+    kt, kT = np.array(key_t), np.array(key_T)
+    tr = np.arange(0, kt[-1], 1 / robot_rate_hz)
+    seg = np.clip(np.searchsorted(kt, tr, side="right") - 1, 0, len(kt) - 2)
+    u = (tr - kt[seg]) / (kt[seg + 1] - kt[seg])
+    u = u * u * (3 - 2 * u)
+    Tr = np.empty((len(tr), 4, 4))
+    for k in np.unique(seg):
+        m = seg == k
+        sl = Slerp([0, 1], Rotation.from_matrix(kT[k : k + 2, :3, :3]))
+        Tr[m, :3, :3] = sl(u[m]).as_matrix()
+        Tr[m, :3, 3] = (1 - u[m])[:, None] * kT[k, :3, 3] + u[m][:, None] * kT[k + 1, :3, 3]
+        Tr[m, 3] = (0, 0, 0, 1)
+    tc = np.arange(0.05, kt[-1] - 0.2 - offset_s, 1 / camera_rate_hz)
+    Tbe = np.array([Tr[min(round((x + offset_s) * robot_rate_hz), len(tr) - 1)] for x in tc])
+    M = Tbe if setup == "eye-in-hand" else invert_transform(Tbe)
+    N = invert_transform(truth["X"]) @ invert_transform(M) @ truth["Z"]
+    sr, sm = np.radians(board_noise[0]), board_noise[1] / 1000
+    for k in range(len(N)):
+        N[k] = N[k] @ make_transform(matrix_from_rotvec(rng.normal(0, sr, 3)), rng.normal(0, sm, 3))
+    return {
+        "t_robot": tr,
+        "T_base_ee": Tr,
+        "t_cam": tc,
+        "T_cam_target": N,
+        "X": truth["X"],
+        "Z": truth["Z"],
+    }
+
+
+def make_handeye_stream_dataset(
+    out_dir: str | Path,
+    setup: str,
+    rng: np.random.Generator,
+    *,
+    n_poses: int = 12,
+    offset_s: float = 0.0,
+    provenance: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Write ``robot.tum`` (T_base_ee, robot clock), ``board.tum`` (T_cam_target, camera
+    clock) and ``truth.yaml`` (X, Z, the clock offset) of :func:`synth_handeye_streams`:
+    a rehearsal of ``calibkit handeye stream``."""
+    from calibkit.io import PoseTable, write_yaml
+    from calibkit.io import provenance as made
+    from calibkit.pose_io import write_pose_file
+    from calibkit.results import handeye_frame_names
+
+    s = synth_handeye_streams(setup, rng, n_poses=n_poses, offset_s=offset_s)
+    out = Path(out_dir)
+    for name, t, T, what in (("robot.tum", s["t_robot"], s["T_base_ee"], "T_base_ee"),
+                             ("board.tum", s["t_cam"], s["T_cam_target"], "T_cam_target")):  # fmt: skip
+        write_pose_file(out / name, PoseTable(T, tuple(f"{x:.6f}" for x in t), what), "tum")
+    xn, zn = handeye_frame_names(setup)
+    doc = {
+        "kind": "synth_handeye", **(dict(provenance) if provenance is not None else made()),
+        "setup": setup, xn: s["X"], zn: s["Z"], "stream": {
+            "clock_offset_s": offset_s, "note": "t_robot = t_camera + clock_offset_s",
+            "poses": n_poses, "robot_rate_hz": 200.0, "camera_rate_hz": 20.0,
+            "board_noise_deg_mm": [0.05, 0.3],
+        },
+    }  # fmt: skip
+    write_yaml(out / "truth.yaml", doc)
+    return doc
+
+
 # --------------------------------------------------------------------------- rendered stations
 
 #: The default board of ``synth handeye --images``: a ChArUco board detects at any roll
