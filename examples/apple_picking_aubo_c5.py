@@ -3,10 +3,10 @@
 AX = XB refinement, the result checked on 20 new robot poses; apples (≈ 80 mm) located
 after the detector's boxes are filtered (confidence > 0.4, area > 1500 px, depth < 1.5 m).
 
-Paper: the apple-picking pipeline of calibkit issue #16 (AUBO C5 + D435i, eye-to-hand
-checkerboard, Tsai then least squares, 20 verification poses: 2.3 mm / 0.8°). Its title
-and DOI could not be confirmed from the sources available offline; they are left out
-rather than guessed.
+Paper: "YOLO-CSB: A Model for Real-Time and Accurate Detection and Localization of
+Occluded Apples in Complex Orchard Environments", Agronomy 2026, 16(3), 390,
+https://doi.org/10.3390/agronomy16030390 (AUBO C5 + D435i, eye-to-hand checkerboard, Tsai
+then least squares, 20 verification poses: 2.3 mm / 0.8°).
 
 What runs (calibkit CLI only, synthetic data configured like the paper's setup):
   1. a D435i-class camera file (640×480; the paper's own intrinsics are not used here);

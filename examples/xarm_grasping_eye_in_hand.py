@@ -2,9 +2,10 @@
 (40 mm blocks) detected as boxes, each box carried pixel → camera → tool (the gripper's
 TCP) → robot base, and the base-frame positions compared with the truth.
 
-Paper: the xArm grasping pipeline of calibkit issue #16 (eye-in-hand, pixel → camera →
-tool → base). Its title and DOI could not be confirmed from the sources available
-offline; they are left out rather than guessed.
+Paper: "Object Detection Method for Grasping Robot Based on Improved YOLOv5" (the title as
+printed; eye-in-hand, pixel → camera → tool → base, a D415). Its journal and DOI
+could not be confirmed from the sources available offline; they are left out rather than
+guessed.
 
 What runs (calibkit CLI only, synthetic data configured like the paper's setup):
   1. a 640×480 RealSense-class camera file (fx 621.55, fy 612.07, cx 308.19, cy 239.92 px);
