@@ -302,18 +302,10 @@ def lattice_rms_px(grid: np.ndarray, image_points: np.ndarray) -> float:
     return float(np.sqrt(median(np.sum(D**2, axis=1)) / (20.0 * 2 * np.log(2))))
 
 
-def _sample(gray: np.ndarray, H: np.ndarray, gx: float, gy: float) -> float:
-    p = H @ np.array([gx, gy, 1.0])
-    u, v = p[:2] / p[2]
-    h, w = gray.shape
-    ui, vi = round(u), round(v)
-    if not (1 <= ui < w - 1 and 1 <= vi < h - 1):
-        return float("nan")
-    return float(gray[vi - 1 : vi + 2, ui - 1 : ui + 2].mean())
-
-
 def _samples(gray: np.ndarray, H: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """:func:`_sample` at many lattice points ``g`` (n, 2) at once (NaN outside)."""
+    """Mean grey of the 3x3 pixels at the image points of lattice points ``g`` (n, 2)
+    through the homography ``H`` (NaN where they fall within a pixel of the border)."""
+    g = np.asarray(g, float).reshape(-1, 2)
     p = np.column_stack([g, np.ones(len(g))]) @ H.T
     uv = np.rint(p[:, :2] / p[:, 2:3])
     h, w = gray.shape
@@ -326,6 +318,26 @@ def _samples(gray: np.ndarray, H: np.ndarray, g: np.ndarray) -> np.ndarray:
             acc += gray[v + dv, u + du]
     out[ok] = acc / 9.0
     return out
+
+
+def _sample(gray: np.ndarray, H: np.ndarray, gx: float, gy: float) -> float:
+    """:func:`_samples` at one lattice point."""
+    return float(_samples(gray, H, np.array([gx, gy]))[0])
+
+
+def _board_contrast(
+    gray: np.ndarray, H: np.ndarray, nc: int, nr: int
+) -> tuple[float, float] | None:
+    """The dark level (10th percentile) and the contrast (90th − 10th) of the squares
+    inside a lattice of ``nc`` x ``nr`` corners; None when too few are in view or flat."""
+    cells = np.array([(c + 0.5, r + 0.5) for c in range(nc - 1) for r in range(nr - 1)], float)
+    inside = _samples(gray, H, cells)
+    inside = inside[np.isfinite(inside)]
+    if len(inside) < 4:
+        return None
+    lo = percentile(inside, 10)
+    contrast = percentile(inside, 90) - lo
+    return (lo, contrast) if contrast > 0 else None
 
 
 # --------------------------------------------------------------------------- per-image detection
@@ -368,14 +380,10 @@ def _lattice_is_whole_board(
     (the white margin) instead of a further row of squares, and not clipped (glare
     washing out the rest of a board looks uniformly bright too)."""
     H = homography_dlt(lg, pts)
-    inside = [_sample(gray, H, c + 0.5, r + 0.5) for c in range(nc - 1) for r in range(nr - 1)]
-    inside = [v for v in inside if np.isfinite(v)]
-    if len(inside) < 4:
+    level = _board_contrast(gray, H, nc, nr)
+    if level is None:
         return False
-    lo, hi = percentile(inside, 10), percentile(inside, 90)
-    contrast = hi - lo
-    if contrast <= 0:
-        return False
+    lo, contrast = level
     sides = [
         [(c + 0.5, -1.25) for c in range(-1, nc)],
         [(c + 0.5, nr + 0.25) for c in range(-1, nc)],
@@ -383,7 +391,7 @@ def _lattice_is_whole_board(
         [(nc + 0.25, r + 0.5) for r in range(-1, nr)],
     ]
     for side in sides:
-        vals = np.array([_sample(gray, H, gx, gy) for gx, gy in side])
+        vals = _samples(gray, H, np.array(side, float))
         if not np.all(np.isfinite(vals)):
             return False  # runs out of the image: may continue beyond the frame
         if np.std(vals) > 0.15 * contrast or np.mean(vals) < lo + 0.6 * contrast:
@@ -404,14 +412,10 @@ def _pattern_continues(
     board's outer square against its margin scores ~0.5, background anything at random.
     A side continues when at least 80 % of its positions in view score above 0.75."""
     H = homography_dlt(grid, pts)
-    cells = np.array([(c + 0.5, r + 0.5) for c in range(nc - 1) for r in range(nr - 1)])
-    inside = _samples(gray, H, cells)
-    inside = inside[np.isfinite(inside)]
-    if len(inside) < 4:
+    level = _board_contrast(gray, H, nc, nr)
+    if level is None:
         return None
-    contrast = float(np.percentile(inside, 90) - np.percentile(inside, 10))
-    if contrast <= 0:
-        return None
+    contrast = level[1]
     q = 0.3  # quadrant offset, squares
     sides = {
         "first row": np.array([(c, -1.0) for c in range(nc)], float),
@@ -550,9 +554,10 @@ def _sector_corners(
     """``findChessboardCornersSB`` (exhaustive, accurate), (n, 2) corners or None. With
     ``near`` (the classic corners: the board is known to be there) it searches only the
     board's bounding box, 1.5 squares around, of the whole image's histogram-equalised
-    copy — what ``CALIB_CB_NORMALIZE_IMAGE`` feeds it — so the corners are the
-    whole-image search's (lattice noise equal to 1e-3 px on rendered photos and real
-    640x480 photos) at a fraction of the cost (1928x1208: 4.4x less CPU)."""
+    copy — what ``CALIB_CB_NORMALIZE_IMAGE`` feeds it; equalising the crop instead lost
+    accuracy. The lattice noise is the whole-image search's on average (within 15 % over
+    rendered photos and real 640x480 photos); single corners differ by up to ~1 px, as
+    the detector samples at random. The cost is a fraction (1928x1208: 4.4x less CPU)."""
     import cv2
 
     cv2.setRNGSeed(1)  # the sector detector samples at random: same image, same corners
