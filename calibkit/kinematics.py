@@ -797,6 +797,15 @@ class Robot:
         hi = np.array([np.inf if j.upper is None else j.upper + 1e-12 for j in self.table.joints])
         return reach, lo, hi
 
+    def read_joint_log(self, path: str | Path) -> JointLog:
+        """A controller's joint log (:func:`read_joints_csv`, checked against this
+        robot's joint count and types) with its values as the table reads them (the
+        table's ``controller`` block applied)."""
+        log = read_joints_csv(
+            path, n_joints=self.n_joints, types=[j.type for j in self.table.joints]
+        )
+        return JointLog(self.table.table_joints(log.q), log.ids, log.source)
+
     def check_joints(
         self, q: npt.ArrayLike, *, check_limits: bool = True, source: str | None = None
     ) -> np.ndarray:

@@ -365,14 +365,13 @@ def robot_poses_from_inputs(
                 "--robot goes with --joints (forward kinematics); --robot-poses are already poses"
             )
         return read_poses_csv(robot_poses, name="T_base_ee")
-    from calibkit.kinematics import load_robot, read_joints_csv
+    from calibkit.kinematics import load_robot
 
     if not robot:
         raise InputError("--joints needs --robot (a shipped name or a table file)")
     r = load_robot(robot)
-    log = read_joints_csv(joints, n_joints=r.n_joints, types=[j.type for j in r.table.joints])  # type: ignore[arg-type]
-    q = r.table.table_joints(log.q)  # a controller's values, read as the table states
-    return PoseTable(T=r.fk_many(q), ids=log.ids, name="T_base_ee", source=str(joints))
+    log = r.read_joint_log(joints)  # type: ignore[arg-type]
+    return PoseTable(T=r.fk_many(log.q), ids=log.ids, name="T_base_ee", source=str(joints))
 
 
 @dataclass(frozen=True, eq=False)
@@ -525,17 +524,17 @@ def joint_map_hint(
     import numpy as np
 
     from calibkit.handeye import Station, _quick_residual
-    from calibkit.kinematics import load_robot, read_joints_csv
+    from calibkit.kinematics import load_robot
 
     r = load_robot(robot)
-    log = read_joints_csv(Path(joints), n_joints=r.n_joints, types=[j.type for j in r.table.joints])
+    log = r.read_joint_log(Path(joints))
     if log.ids is None:
         return None
     row = {i: k for k, i in enumerate(log.ids)}
     keep = [s for s in stations if s.id in row]
     if len(keep) < 4:
         return None
-    Q = r.table.table_joints(log.q)[[row[s.id] for s in keep]]
+    Q = log.q[[row[s.id] for s in keep]]
     n = r.n_joints
     variants: list[tuple[str, str, np.ndarray]] = []
     for i in range(n):
@@ -1334,16 +1333,14 @@ def calibrate_kinematics_from_files(
 
     from calibkit.io import read_poses_csv, read_positions_csv
     from calibkit.kincal import DELTA_NAMES, calibrate_kinematics, heldout_errors, nominal_handeye
-    from calibkit.kinematics import load_robot, read_joints_csv
+    from calibkit.kinematics import load_robot
 
     setup = _kinematic_setup(
         setup, target_poses, images, positions, test_target_poses, test_positions
     )
     test_meas = test_positions if setup == "tracker" else test_target_poses
     r = load_robot(robot)
-    types = [j.type for j in r.table.joints]
-    log = read_joints_csv(Path(joints), n_joints=r.n_joints, types=types)
-    log = replace(log, q=r.table.table_joints(log.q))
+    log = r.read_joint_log(Path(joints))
 
     def measured(path: Any) -> tuple[tuple[str, ...], Any]:
         if setup == "tracker":
@@ -1361,8 +1358,7 @@ def calibrate_kinematics_from_files(
         raise InputError(f"a test session needs both --test-joints and {second}")
     test_set = None
     if test_joints is not None and test_meas is not None:  # read before the work
-        tlog = read_joints_csv(Path(test_joints), n_joints=r.n_joints, types=types)
-        tlog = replace(tlog, q=r.table.table_joints(tlog.q))
+        tlog = r.read_joint_log(Path(test_joints))
         test_set = _paired_by_id(
             tlog, *measured(test_meas), "the test session", 3, str(test_joints)
         )[:2]

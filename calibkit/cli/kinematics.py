@@ -113,14 +113,10 @@ def fk(
     robot = resolve_robot(robot_name, base_frame, tip_frame)
     if joints_csv is not None:
         from calibkit.io import PoseTable, write_poses_csv
-        from calibkit.kinematics import read_joints_csv
 
-        log = read_joints_csv(
-            joints_csv, n_joints=robot.n_joints, types=[j.type for j in robot.table.joints]
-        )
-        q_table = robot.table.table_joints(log.q)  # as the table's controller block says
+        log = robot.read_joint_log(joints_csv)  # as the table's controller block says
         T = robot.fk_many(
-            robot.check_joints(q_table, check_limits=not no_limits, source=str(joints_csv)),
+            robot.check_joints(log.q, check_limits=not no_limits, source=str(joints_csv)),
             frame=frame,
             check_limits=False,
         )
