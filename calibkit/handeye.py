@@ -1302,22 +1302,29 @@ def _screen_stations(
     return use, excluded, diagnose_motions(setup, use) if excluded else diag
 
 
+def _pose_deltas(T0: np.ndarray, Ts: np.ndarray) -> np.ndarray:
+    """(n, 6): translation difference (mm, along the parent axes) and rotation (deg, about
+    T0's own axes) of each of ``Ts`` (n, 4, 4) from ``T0``."""
+    Ts = np.asarray(Ts, float).reshape(-1, 4, 4)
+    dr = np.degrees(rotvec_from_matrix(np.einsum("ji,njk->nik", T0[:3, :3], Ts[:, :3, :3])))
+    return np.concatenate([1000 * (Ts[:, :3, 3] - T0[:3, 3]), dr], axis=1)
+
+
+def _jackknife_sigma(deltas: np.ndarray) -> np.ndarray:
+    """Per column of ``deltas`` (k, m), the jackknife σ sqrt((k − 1)/k Σ (θ_i − θ̄)²)."""
+    k = len(deltas)
+    return np.sqrt((k - 1) / k * ((deltas - deltas.mean(axis=0)) ** 2).sum(axis=0))
+
+
 def _jackknife_std(
     X: np.ndarray, loo_X: Sequence[np.ndarray]
 ) -> tuple[tuple[float, ...] | None, tuple[float, ...] | None]:
     """Jackknife 1σ of X from its leave-one-out solutions: translation (mm, parent axes),
-    rotation (deg, about X's own axes); sqrt((n − 1)/n Σ (θ_k − θ̄)²)."""
-    n = len(loo_X)
-    if n < 4:
+    rotation (deg, about X's own axes)."""
+    if len(loo_X) < 4:
         return None, None
-    Xs = np.asarray(loo_X)
-    dr = np.degrees(rotvec_from_matrix(np.einsum("ji,njk->nik", X[:3, :3], Xs[:, :3, :3])))
-    dt = 1000 * (Xs[:, :3, 3] - X[:3, 3])
-    f = (n - 1) / n
-    return (
-        tuple(float(v) for v in np.sqrt(f * np.sum((dt - dt.mean(axis=0)) ** 2, axis=0))),
-        tuple(float(v) for v in np.sqrt(f * np.sum((dr - dr.mean(axis=0)) ** 2, axis=0))),
-    )
+    sig = _jackknife_sigma(_pose_deltas(X, np.asarray(loo_X)))
+    return tuple(float(v) for v in sig[:3]), tuple(float(v) for v in sig[3:])
 
 
 def _validated(

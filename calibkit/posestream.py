@@ -242,20 +242,6 @@ class StreamUncertainty:
         }
 
 
-def _pose_delta(T0: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """(translation difference mm along the parent axes, rotation deg about T0's axes)."""
-    from calibkit.geometry import rotvec_from_matrix
-
-    dt = 1000.0 * (T[:3, 3] - T0[:3, 3])
-    dr = np.degrees(rotvec_from_matrix(T0[:3, :3].T @ T[:3, :3]))
-    return np.concatenate([dt, dr])
-
-
-def _jackknife_sigma(deltas: np.ndarray) -> np.ndarray:
-    k = len(deltas)
-    return np.sqrt((k - 1) / k * ((deltas - deltas.mean(axis=0)) ** 2).sum(axis=0))
-
-
 def offset_sigma(
     t_robot: np.ndarray,
     T_robot: np.ndarray,
@@ -278,6 +264,8 @@ def offset_sigma(
             continue
     if len(offs) < 3:
         return float("nan")
+    from calibkit.handeye import _jackknife_sigma
+
     return float(_jackknife_sigma(np.array(offs)[:, None])[0])
 
 
@@ -326,7 +314,7 @@ def drift_sigma(
         matrix_from_rotvec,
         rotvec_from_matrix,
     )
-    from calibkit.handeye import _MN, Station, _solve, _Z_from_X
+    from calibkit.handeye import _MN, Station, _pose_deltas, _solve, _Z_from_X
 
     if len(stations) > DRIFT_MAX_STATIONS:
         pick = np.linspace(0, len(stations) - 1, DRIFT_MAX_STATIONS).round().astype(int)
@@ -362,7 +350,7 @@ def drift_sigma(
             Ns = D @ N_pred if frame == "camera" else N_pred @ D
             sim = [Station(s.id, s.T_base_ee, Ns[i]) for i, s in enumerate(stations)]
             Xs = _solve(setup, sim, method)[0]
-            deltas.append(_pose_delta(X, Xs))
+            deltas.append(_pose_deltas(X, Xs)[0])
             (a, b), (c, d) = errors(Xs, Ns)
             fits.append((a, b, c, d))
         return np.array(deltas), np.array(fits)
@@ -404,7 +392,7 @@ def stream_uncertainty(
 ) -> StreamUncertainty:
     """The σ of a stream hand-eye that survive errors correlated in time and the clock
     offset's uncertainty (:class:`StreamUncertainty`)."""
-    from calibkit.handeye import _solve
+    from calibkit.handeye import _pose_deltas, _solve
 
     st = list(found.stations)
     times = np.array([0.5 * (a + b) for a, b in found.spans_s])  # one span per station
@@ -429,7 +417,9 @@ def stream_uncertainty(
                     offset_s=found.offset_s + sig_off,
                     mode=found.mode,
                 )
-                from_off = np.abs(_pose_delta(X, _solve(setup, list(moved.stations), method)[0]))
+                from_off = np.abs(
+                    _pose_deltas(X, _solve(setup, list(moved.stations), method)[0])[0]
+                )
             except (DegenerateError, InputError):
                 pass
 
