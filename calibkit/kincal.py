@@ -120,7 +120,8 @@ class _Problem:
         "X.rx", "X.ry", "X.rz", "X.tx", "X.ty", "X.tz",
         "Z.rx", "Z.ry", "Z.rz", "Z.tx", "Z.ty", "Z.tz",
     )  # fmt: skip
-    #: residual columns → noise group (rotation rad, translation m)
+    #: residual components per station, and columns → noise group (rotation rad, translation m)
+    width = 6
     groups: tuple[tuple[slice, int], ...] = ((slice(0, 3), 0), (slice(3, 6), 1))
     #: starting noise levels, one per group
     sig0: tuple[float, ...] = (float(np.radians(0.05)), 0.5e-3)
@@ -173,15 +174,13 @@ class _Problem:
 
     def jacobian(self, p: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """d residuals / d p[cols], (rows · n, len(cols)), by central differences."""
-        J = np.empty((self.N.shape[0] * self._width, len(cols)))
+        J = np.empty((self.N.shape[0] * self.width, len(cols)))
         for k, c in enumerate(cols):
             h = 1e-7
             e = np.zeros_like(p)
             e[c] = h
             J[:, k] = ((self.residuals(p + e) - self.residuals(p - e)) / (2 * h)).ravel()
         return J
-
-    _width = 6
 
 
 class _PointProblem(_Problem):
@@ -192,9 +191,9 @@ class _PointProblem(_Problem):
 
     he_names = ("tool.x", "tool.y", "tool.z", "tracker.rx", "tracker.ry", "tracker.rz",
                 "tracker.tx", "tracker.ty", "tracker.tz")  # fmt: skip
+    width = 3
     groups = ((slice(0, 3), 0),)
     sig0 = (0.2e-3,)
-    _width = 3
 
     def split(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         X = self.X0.copy()
@@ -365,7 +364,7 @@ def calibrate_kinematics(
     p, sig = _handeye_only(prob)  # the nominal table's hand-eye: the reference and the start
     rms_nom = prob.rms(prob.residuals(p))
     keep, fixed, cond = _identifiable(prob, p, sig, wanted)
-    if prob._width * len(N) <= len(keep) + he // 2:
+    if prob.width * len(N) <= len(keep) + he // 2:
         with_what = "the tool point and the tracker pose" if setup == "tracker" else "X and Z"
         raise DegenerateError(
             f"{len(N)} stations cannot identify {len(keep) - he} kinematic parameters with {with_what}: record more stations"
