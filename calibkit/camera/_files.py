@@ -1025,14 +1025,14 @@ def _rs_blocks(text: str) -> list[tuple[str, int, int, dict[str, str]]]:
         body = text[m.end() : end]
         fields: dict[str, str] = {}
         for line in body.splitlines():
-            key, sep, val = line.strip().partition(":")
+            key, sep, val = (part.strip() for part in line.partition(":"))
             if not sep:
-                if line.strip():
+                if key:
                     break  # the next section ("Motion Intrinsic Parameters", …)
                 continue
             if key in fields or not key:
                 break
-            fields[key.strip()] = val.strip()
+            fields[key] = val
         if "Fx" in fields:
             out.append((m.group(1), int(m.group(2)), int(m.group(3)), fields))
     return out
