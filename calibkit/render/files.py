@@ -18,6 +18,7 @@ from calibkit.results import (
     IntrinsicsResult,
     LocalizationResult,
     Provenance,
+    handeye_frame_names,
 )
 
 if TYPE_CHECKING:
@@ -219,12 +220,8 @@ def kinematic_file_document(
             "quaternion_xyzw": quat_xyzw_from_matrix(T[:3, :3]).tolist(),
         }
 
-    xn, zn = {
-        "eye-in-hand": ("T_ee_cam", "T_base_target"),
-        "eye-to-hand": ("T_base_cam", "T_ee_target"),
-        "tracker": ("T_ee_tool", "T_tracker_base"),
-    }[res.setup]
     tracker = res.setup == "tracker"
+    xn, zn = ("T_ee_tool", "T_tracker_base") if tracker else handeye_frame_names(res.setup)
 
     def rms(v: tuple[float, float]) -> dict[str, object]:
         return {"translation_mm": v[0], "rotation_deg": None if tracker else v[1]}
