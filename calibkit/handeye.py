@@ -864,6 +864,9 @@ class _Azb:
                     dg = -np.linalg.solve(Sl, cl)
                 except np.linalg.LinAlgError:
                     lam *= 10
+                    if lam > 1e8:  # singular at every damping: stop where we are
+                        new = np.inf
+                        break
                     continue
                 dd = -np.einsum("nij,nj->ni", Hi, bd + np.einsum("nji,j->ni", Hgd, dg))
                 new = self.cost(g + dg, d + dd, sig)

@@ -285,6 +285,9 @@ def _solve(
                 step = -np.linalg.solve(H + lam * np.diag(np.diag(H)), g)
             except np.linalg.LinAlgError:
                 lam *= 10
+                if lam > 1e6:  # singular at every damping: stop where we are
+                    c1 = np.inf
+                    break
                 continue
             q = p.copy()
             q[cols_a] += step

@@ -175,3 +175,8 @@ def test_demo_runs(tmp_path):
     assert sphere_3d < 8.0 and sphere_3d < 0.3 * wc_3d  # through the calibrated chain, mm
     report = tmp_path / "demo" / "report" / "report.html"
     assert f"report: {report}" in out and report.stat().st_size > 100_000
+    # the report has a verdict and names its data folder, which exists (issue 26 B)
+    md = (tmp_path / "demo" / "report" / "report.md").read_text()
+    assert "## Verdict: PASS" in md
+    assert ".tmp" not in md and "`../scene_data`" in md
+    assert (tmp_path / "demo" / "scene_data").is_dir()

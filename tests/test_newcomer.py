@@ -73,15 +73,6 @@ def test_robot_calibrate_explains_the_condition_number(tmp_path: Path) -> None:
     assert "conditioned" in text or "trade off" in text
 
 
-def test_demo_report_has_a_verdict_and_names_its_data(tmp_path: Path) -> None:
-    code, _, err = run_cli("demo", "-o", str(tmp_path / "d"), "-q")
-    assert code == 0, err
-    md = (tmp_path / "d" / "report" / "report.md").read_text()
-    assert "## Verdict: PASS" in md
-    assert ".tmp" not in md and "`../scene_data`" in md
-    assert (tmp_path / "d" / "report" / ".." / "scene_data").is_dir()
-
-
 def test_clean_handeye_sets_keep_their_stations_and_corrupted_ones_are_found() -> None:
     """Clean 15-station sets (either setup, the noise split at random between the arm and
     the board, 0.3° / 2 mm per axis in all) lose a station in at most 2 % of sets; a

@@ -12,6 +12,8 @@ from __future__ import annotations
 import os
 import shutil
 import stat
+import subprocess
+import sys
 import threading
 from collections.abc import Callable
 from pathlib import Path
@@ -190,24 +192,20 @@ def test_block_device_and_socket_refused(tmp_path: Path, data: Path) -> None:
 
 
 @pytest.mark.skipif(not ROOT, reason="mknod needs root")
-def test_root_forked_child_keeps_device(data: Path, tmp_path: Path) -> None:
-    """As root in a forked process (its own file descriptors, as a shell runs it)."""
+def test_root_child_process_keeps_device(data: Path, tmp_path: Path) -> None:
+    """As root in a child process (its own file descriptors, as a shell runs it)."""
     dev = tmp_path / "null"
     os.mknod(dev, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
     argv = ["-q", *_commands(data)["fk"](str(dev))]
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - child
-        code = 1
-        try:
-            fd = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(fd, 1)
-            os.dup2(fd, 2)
-            from calibkit.cli.main import main
-
-            code = main(argv)
-        finally:
-            os._exit(code)
-    _, status = os.waitpid(pid, 0)
-    assert os.waitstatus_to_exitcode(status) == 0
+    # a new process (fork + exec), not os.fork() of this worker: a forked copy of a
+    # process with threads can inherit a held lock and hang
+    r = subprocess.run(
+        [sys.executable, "-m", "calibkit", *argv],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        timeout=300,
+    )
+    assert r.returncode == 0
     assert stat.S_ISCHR(dev.lstat().st_mode)
     shutil.rmtree(tmp_path, ignore_errors=True)

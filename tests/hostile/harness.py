@@ -151,7 +151,8 @@ class _Timeout(Exception):
 
 def run_inprocess(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, str, str]:
     """Run ``calibkit argv`` in this process (in ``cwd``) within a CPU-time budget of
-    ``timeout_s`` seconds (the process's CPU time, all threads: ITIMER_PROF)."""
+    ``timeout_s`` seconds (the process's CPU time, all threads: ITIMER_PROF), and 20 times
+    that in wall time (ITIMER_REAL): a blocked read uses no CPU."""
     from calibkit.cli.main import main
 
     out, err = io.StringIO(), io.StringIO()
@@ -162,8 +163,13 @@ def run_inprocess(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, str,
     import sys
     import tempfile
 
+    def _stuck(signum: int, frame: object) -> None:
+        raise _Timeout(f"calibkit {' '.join(argv)} ran longer than {20 * timeout_s} s")
+
     old = signal.signal(signal.SIGPROF, _alarm)
+    old_real = signal.signal(signal.SIGALRM, _stuck)
     signal.setitimer(signal.ITIMER_PROF, timeout_s)
+    signal.setitimer(signal.ITIMER_REAL, 20 * timeout_s)
     here = Path.cwd()
     native = tempfile.TemporaryFile()  # what C/C++ code writes to file descriptor 2
     sys.stderr.flush()
@@ -175,7 +181,9 @@ def run_inprocess(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, str,
             code = main(list(argv))
     finally:
         signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGPROF, old)
+        signal.signal(signal.SIGALRM, old_real)
         os.dup2(saved, 2)
         os.close(saved)
         os.chdir(here)
@@ -185,86 +193,30 @@ def run_inprocess(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, str,
     return code, out.getvalue(), err.getvalue() + text
 
 
-def _drop_file_capabilities() -> None:
-    """Drop CAP_DAC_OVERRIDE and CAP_DAC_READ_SEARCH from this (root) process, so that
-    file permissions apply to it as to any user."""
-    import ctypes
-
-    class Header(ctypes.Structure):
-        _fields_ = [("version", ctypes.c_uint32), ("pid", ctypes.c_int)]
-
-    class Data(ctypes.Structure):
-        _fields_ = [
-            ("effective", ctypes.c_uint32),
-            ("permitted", ctypes.c_uint32),
-            ("inheritable", ctypes.c_uint32),
-        ]
-
-    libc = ctypes.CDLL(None, use_errno=True)
-    hdr, data = Header(0x20080522, 0), (Data * 2)()  # _LINUX_CAPABILITY_VERSION_3
-    if libc.capget(ctypes.byref(hdr), data) != 0:
-        raise OSError(ctypes.get_errno(), "capget")
-    keep = ~((1 << 1) | (1 << 2)) & 0xFFFFFFFF
-    for fld in ("effective", "permitted", "inheritable"):
-        setattr(data[0], fld, getattr(data[0], fld) & keep)
-    if libc.capset(ctypes.byref(hdr), data) != 0:
-        raise OSError(ctypes.get_errno(), "capset")
-
-
 def run_unprivileged(argv: list[str], cwd: Path, timeout_s: int) -> tuple[int, str, str]:
-    """Run ``calibkit argv`` in a forked child in which file permissions hold (a root
-    process drops its override capabilities first: root may write into read-only folders).
-    The child's CPU time is limited to ``timeout_s`` s (RLIMIT_CPU); a child that is still
-    there after 20 times that in wall time is stuck without computing (a blocked read)."""
-    import resource
-    import tempfile
-    import time
+    """Run ``calibkit argv`` in a new process (fork + exec of ``child.py``) in which file
+    permissions hold. Its CPU time is limited to ``timeout_s`` s (RLIMIT_CPU); a child that
+    is still there after 20 times that in wall time is stuck without computing (a blocked
+    read)."""
+    import json
+    import subprocess
+    import sys
 
-    with tempfile.TemporaryDirectory() as td:
-        fo, fe = Path(td) / "out", Path(td) / "err"
-        pid = os.fork()
-        if pid == 0:  # child
-            code = 1
-            try:
-                resource.setrlimit(resource.RLIMIT_CPU, (timeout_s, timeout_s + 1))
-                if os.geteuid() == 0:
-                    _drop_file_capabilities()
-                with open(fo, "w") as o, open(fe, "w") as e:
-                    os.dup2(o.fileno(), 1)
-                    os.dup2(e.fileno(), 2)
-                    import sys
-
-                    sys.stdout, sys.stderr = (
-                        os.fdopen(1, "w", closefd=False),
-                        os.fdopen(2, "w", closefd=False),
-                    )
-                    os.chdir(cwd)
-                    from calibkit.cli.main import main
-
-                    code = main(list(argv))
-                    sys.stdout.flush()
-                    sys.stderr.flush()
-            except BaseException:  # pragma: no cover - reported through the exit code
-                import traceback
-
-                traceback.print_exc()
-                sys.stderr.flush()
-            finally:
-                os._exit(code)
-        deadline = time.monotonic() + 20 * timeout_s
-        while True:
-            done, status = os.waitpid(pid, os.WNOHANG)
-            if done:
-                break
-            if time.monotonic() > deadline:
-                os.kill(pid, signal.SIGKILL)
-                os.waitpid(pid, 0)
-                raise _Timeout(f"calibkit {' '.join(argv)} ran longer than {timeout_s} s")
-            time.sleep(0.02)
-        code = os.waitstatus_to_exitcode(status)
-        if code == -signal.SIGXCPU:
-            raise _Timeout(f"calibkit {' '.join(argv)} used more than {timeout_s} s of CPU")
-        return code, fo.read_text(), fe.read_text()
+    child = Path(__file__).with_name("child.py")
+    try:
+        r = subprocess.run(
+            [sys.executable, str(child), json.dumps(list(argv)), str(timeout_s)],
+            cwd=cwd,
+            stdin=subprocess.DEVNULL,
+            capture_output=True,
+            text=True,
+            timeout=20 * timeout_s,
+        )
+    except subprocess.TimeoutExpired:
+        raise _Timeout(f"calibkit {' '.join(argv)} ran longer than {timeout_s} s") from None
+    if r.returncode == -signal.SIGXCPU:
+        raise _Timeout(f"calibkit {' '.join(argv)} used more than {timeout_s} s of CPU")
+    return r.returncode, r.stdout, r.stderr
 
 
 def check(c: Case, code: int, out: str, err: str) -> None:
