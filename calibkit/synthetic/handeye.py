@@ -26,7 +26,7 @@ HANDEYE_REGIMES: dict[str, dict[str, tuple[float, float]]] = {
 }
 
 
-def _perturb(
+def perturb_pose(
     T: np.ndarray, rng: np.random.Generator, rot_deg: float, trans_mm: float
 ) -> np.ndarray:
     """Right-multiply by a random small motion: rotation ~ N(0, rot_deg²) per axis, translation ~ N(0, trans_mm²)."""
@@ -92,8 +92,8 @@ def synth_handeye_stations(
         stations.append(
             Station(
                 id=f"st{k:02d}",
-                T_base_ee=_perturb(T_base_ee, rng, *robot_noise),
-                T_cam_target=_perturb(T_cam_target, rng, *camera_noise),
+                T_base_ee=perturb_pose(T_base_ee, rng, *robot_noise),
+                T_cam_target=perturb_pose(T_cam_target, rng, *camera_noise),
             )
         )
     truth = {
@@ -500,7 +500,7 @@ def make_handeye_image_dataset(
             q[k, j] += np.radians(5.0)
         T_be = robot.fk_many(q, check_limits=False)
     else:
-        T_be = np.array([_perturb(T, rng, rot_deg, trans_mm) for T in geo["T_base_ee"]])
+        T_be = np.array([perturb_pose(T, rng, rot_deg, trans_mm) for T in geo["T_base_ee"]])
         for k in bad:
             axis = rng.normal(size=3)
             T_be[k] = T_be[k] @ make_transform(
