@@ -8,7 +8,15 @@ https://doi.org/10.3390/horticulturae11080905
 
 What runs (calibkit CLI only, synthetic data configured like the paper's setup):
   1. a D435 camera file from the intrinsics the paper prints (640×480; fx 621.55,
-     fy 612.07, cx 308.19, cy 239.92 px; no distortion printed, so none);
+     fy 612.07, cx 308.19, cy 239.92 px; no distortion printed, so none; the paper
+     calibrated them from 28 views, the example types them in);
+  The paper's own pipeline first (its Table 7):
+  P. ``synth scene`` with 20 unoccluded flowers at 167–952 mm and ``evaluate --method
+     center --truth own`` in the camera frame: depth at the box centre, as the paper
+     locates a flower; printed in Table 7's layout (each target's actual → predicted
+     x, y, z and |Δx| |Δy| |Δz|, then the RMSE row) beside the paper's RMSE row
+     (x 0.36, y 1.26, z 3.87 mm);
+  Then calibkit's options, labelled so:
   2. a single 4×4_50 ArUco marker (100 mm) spec;
   3. ``synth handeye --images --robot rm65b``: marker images from 15 stations and the
      arm's joint log, the true T_ee_cam beside it;
@@ -25,7 +33,48 @@ axis in the base frame (mean absolute error, RMSE, max) — the paper's table la
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import numpy as np
 from _cli import bias, calibkit, parse_args, rows, table, transform_error, write_camera, yaml_matrix
+
+#: Table 7's RMSE row (mm): the paper's measured flowers, camera frame
+PAPER_RMSE_MM = {"x": 0.36, "y": 1.26, "z": 3.87}
+
+
+def paper_table_7(out: Path, cam: Path, seed: int, n: int) -> None:
+    """The paper's localisation experiment as it ran it: one unoccluded flower per
+    frame at 167–952 mm, depth at the box centre (``center``), camera frame."""
+    scene = out / "table7_flowers"
+    # a few frames more than the table's rows: a box whose centre pixel has no depth is
+    # rejected (the paper tabulates located flowers); the footer says how many
+    calibkit("synth", "scene", "--camera", cam, "--occlusion", "none", "--objects", 1, "--frames", n + 6,
+             "--distance-m", "0.167,0.952", "--shape", "ellipsoid", "--object-size-mm", 40,
+             "--seed", seed, "--out", scene, "--force")  # fmt: skip
+    rep = out / "table7_report"
+    calibkit("evaluate", scene, "--method", "center", "--truth", "own", "-o", rep, "--force")
+    located = [r for r in rows(rep / "errors.csv") if r["method"] == "center"]
+    e = located[:n]
+    body = []
+    for k, r in enumerate(e, 1):
+        t = [float(r[f"true_{c}_mm"]) for c in "xyz"]
+        p = [float(r[f"pred_{c}_mm"]) for c in "xyz"]
+        body.append([k, *t, *p, *(abs(b - a) for a, b in zip(t, p, strict=True))])
+    d = np.array([b[7:] for b in body])
+    rmse = np.sqrt(np.mean(d**2, axis=0))
+    body.append(["RMSE", "", "", "", "", "", "", *rmse])
+    body.append(["paper's RMSE", "", "", "", "", "", "", *PAPER_RMSE_MM.values()])
+    table(
+        "Table 7 (paper's pipeline: depth at the box centre, camera frame, no occlusion), mm",
+        ["no.", "actual x", "actual y", "actual z", "pred. x", "pred. y", "pred. z",
+         "|dx|", "|dy|", "|dz|"],
+        body,
+    )  # fmt: skip
+    print(
+        f"The first {len(e)} of {len(located)} located flowers ({n + 6} rendered; a box whose "
+        "centre pixel has no depth is rejected). The synthetic D435 depth (1.5 mm noise at "
+        "1 m, growing with z²) is quieter than the paper's real one: z is the sensor's."
+    )
 
 
 def main() -> None:
@@ -34,6 +83,7 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     stations, frames = (8, 4) if a.quick else (15, 24)
     cam = write_camera(out / "d435.yaml", size=(640, 480), K=(621.55, 612.07, 308.19, 239.92))
+    paper_table_7(out, cam, a.seed, 10 if a.quick else 20)
     marker = out / "aruco_100mm.yaml"
     marker.write_text(
         "kind: target\ntype: aruco_marker\nname: aruco_100mm_4x4_50_id0\n"
@@ -52,7 +102,7 @@ def main() -> None:
     )
     X = yaml_matrix(result, "T_ee_cam")
     table(
-        "Hand-eye calibration (eye-in-hand, RM65-B + D435, single ArUco marker)",
+        "calibkit: hand-eye calibration (eye-in-hand, RM65-B + D435, single ArUco marker)",
         ["quantity", "x", "y", "z", "error vs truth"],
         [["T_ee_cam translation (mm)", *(1000 * X[:3, 3]), f"{dt:.2f} mm"],
          ["rotation error", "", "", "", f"{dr:.3f} deg"]],
@@ -70,7 +120,7 @@ def main() -> None:
         if r["method"] == "weighted_centroid" and r["occlusion"] == "all"
     }
     table(
-        "Flower localisation in the robot base frame (weighted centroid, visible surface)",
+        "calibkit: flower localisation in the robot base frame (weighted centroid, visible surface)",
         ["axis", "n", "MAE mm", "RMSE mm", "max mm", "bias mm"],
         [[ax, m[ax]["n"], float(m[ax]["mae_mm"]), float(m[ax]["rmse_mm"]), float(m[ax]["max_abs_mm"]),
           bias(m[ax])] for ax in ("x", "y", "z", "3d")],

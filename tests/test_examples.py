@@ -57,7 +57,16 @@ def test_every_example_is_linked_from_the_guide() -> None:
 
 def test_muskmelon_rm65b(tmp_path: Path) -> None:
     out = _run("muskmelon_pollination_rm65b.py", tmp_path)
-    assert "Hand-eye calibration" in out and "Flower localisation" in out
+    assert "hand-eye calibration" in out and "flower localisation" in out
+    # the paper's pipeline first: Table 7, ten targets (quick), the RMSE row beside the paper's
+    assert out.index("Table 7") < out.index("calibkit: hand-eye")
+    t7 = out[out.index("Table 7") : out.index("calibkit: hand-eye")]
+    assert sum(ln.split()[0].isdigit() for ln in t7.splitlines() if ln.strip()) == 10
+    rmse = [
+        float(v) for v in next(ln for ln in t7.splitlines() if ln.startswith("RMSE")).split()[1:]
+    ]
+    # 1.5 mm depth noise at 1 m growing with z² (167-952 mm), box-centre pixels (±0.5 px)
+    assert len(rmse) == 3 and all(0 < v < 3.0 for v in rmse), rmse
     T, T0 = (
         _T(tmp_path / "handeye.yaml", "T_ee_cam"),
         _T(tmp_path / "handeye_data" / "truth.yaml", "T_ee_cam"),
