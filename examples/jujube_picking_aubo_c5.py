@@ -17,12 +17,16 @@ What runs (calibkit CLI only, synthetic data configured like the paper's setup):
      T_base_cam;
   4. ``synth scene --eye-to-hand --mount --trials 5``: 2 scenes × 5 jujubes = 10
      targets at 0.4–0.7 m, each rendered 5 times (new sensor noise and depth holes);
-  5. ``evaluate --handeye``: per target and trial in the base frame; the report's
-     "Repeated trials" table gives mean |e| ± SE over the targets.
+  5. ``evaluate --handeye --method center,sphere --truth own``: per target and trial in
+     the base frame; the report's "Repeated trials" table gives mean |e| ± SE over the
+     targets. The paper's estimator first: depth at the box centre (``center``, the
+     visible surface); then calibkit's sphere fit (the fruit's centre, which a gripper
+     needs), each against the point it estimates.
 
 Printed: the hand-eye error against the truth, then per axis the mean absolute error ±
 SE over the 10 targets (and the std over targets, the accuracy RMSE and the
-repeatability σ), the paper's layout.
+repeatability σ), the paper's layout, with the paper's numbers beside the box-centre
+rows.
 
     python examples/jujube_picking_aubo_c5.py [--quick] [--out DIR] [--seed N]
 """
@@ -30,6 +34,9 @@ repeatability σ), the paper's layout.
 from __future__ import annotations
 
 from _cli import calibkit, parse_args, rows, table, transform_error, write_camera, yaml_matrix
+
+#: the paper's mean absolute error and its SE over the 10 targets (mm)
+PAPER = (("x", 3.62, 1.78), ("y", 4.83, 1.90), ("z", 4.12, 1.64))
 
 
 def main() -> None:
@@ -59,16 +66,24 @@ def main() -> None:
              "--distance-m", "0.4,0.7",
              "--seed", a.seed, "--out", scene, "--force")  # fmt: skip
     rep = out / "jujube_report"
-    calibkit("evaluate", scene, "--handeye", res, "--method", "sphere", "--radius-mm", 15, "--object-size-mm", 30,
-             "-o", rep, "--force")  # fmt: skip
-    r = {x["axis"]: x for x in rows(rep / "repeatability.csv") if x["method"] == "sphere"}
-    n = r["x"]["n_targets"]
-    table(
-        f"Jujube localisation, {n} targets × {trials} trials (base frame, sphere fit)",
-        ["axis", "mean |e| mm", "± SE mm", "std over targets mm", "accuracy RMSE mm", "repeatability σ mm"],
-        [[ax, float(r[ax]["target_mae_mm"]), float(r[ax]["target_mae_se_mm"]), float(r[ax]["target_mae_std_mm"]),
-          float(r[ax]["acc_rmse_mm"]), float(r[ax]["repeat_std_mm"])] for ax in ("x", "y", "z", "3d")],
-    )  # fmt: skip
+    calibkit("evaluate", scene, "--handeye", res, "--method", "center,sphere", "--truth", "own", "--radius-mm", 15,
+             "--object-size-mm", 30, "-o", rep, "--force")  # fmt: skip
+    reps = rows(rep / "repeatability.csv")
+    for method, label in (("center", "paper's pipeline: depth at the box centre, visible surface"),
+                          ("sphere", "calibkit: sphere fit, the fruit's centre")):  # fmt: skip
+        r = {x["axis"]: x for x in reps if x["method"] == method}
+        n = r["x"]["n_targets"]
+        body = [[ax, float(r[ax]["target_mae_mm"]), float(r[ax]["target_mae_se_mm"]),
+                 float(r[ax]["target_mae_std_mm"]), float(r[ax]["acc_rmse_mm"]),
+                 float(r[ax]["repeat_std_mm"])] for ax in ("x", "y", "z", "3d")]  # fmt: skip
+        if method == "center":
+            body += [[f"paper {ax}", m, se, "", "", ""] for ax, m, se in PAPER]
+        table(
+            f"Jujube localisation, {n} targets × {trials} trials, base frame ({label})",
+            ["axis", "mean |e| mm", "± SE mm", "std over targets mm", "accuracy RMSE mm",
+             "repeatability σ mm"],
+            body,
+        )  # fmt: skip
     print(f"\nreport: {rep / 'report.html'}")
 
 

@@ -91,12 +91,20 @@ def test_apple_aubo_c5(tmp_path: Path) -> None:
 def test_jujube_aubo_c5(tmp_path: Path) -> None:
     out = _run("jujube_picking_aubo_c5.py", tmp_path)
     assert "targets × 3 trials" in out
-    r = {x["axis"]: x for x in _rows(tmp_path / "jujube_report" / "repeatability.csv")}
-    assert int(r["x"]["n_targets"]) >= 8 and int(r["x"]["trials"]) >= 24
-    for ax in "xyz":
-        se, sd = float(r[ax]["target_mae_se_mm"]), float(r[ax]["target_mae_std_mm"])
-        assert se == pytest.approx(sd / np.sqrt(int(r[ax]["n_targets"])), rel=1e-3)
-        assert float(r[ax]["target_mae_mm"]) < 12
+    # the paper's estimator (box centre) first, with the paper's rows; calibkit's after
+    assert out.index("paper's pipeline: depth at the box centre") < out.index(
+        "calibkit: sphere fit"
+    )
+    assert "paper x" in out
+    reps = _rows(tmp_path / "jujube_report" / "repeatability.csv")
+    # the box centre's one pixel falls in a depth hole now and then (realistic holes)
+    for method, min_trials in (("center", 18), ("sphere", 24)):
+        r = {x["axis"]: x for x in reps if x["method"] == method}
+        assert int(r["x"]["n_targets"]) >= 8 and int(r["x"]["trials"]) >= min_trials
+        for ax in "xyz":
+            se, sd = float(r[ax]["target_mae_se_mm"]), float(r[ax]["target_mae_std_mm"])
+            assert se == pytest.approx(sd / np.sqrt(int(r[ax]["n_targets"])), rel=1e-3)
+            assert float(r[ax]["target_mae_mm"]) < 12
 
 
 def test_strawberry_vision_imu(tmp_path: Path) -> None:
