@@ -17,7 +17,11 @@ What runs (calibkit CLI only, synthetic data configured like the paper's setup):
   4. ``handeye --joints --robot aubo_c5 --method tsai`` and ``--method lsq`` on the 15;
   5. ``handeye verify`` of each result on the 20 new stations (their joint logs);
   6. ``synth scene --eye-to-hand --mount``: apples seen by the same fixed camera;
-     ``evaluate --min-confidence 0.4 --min-area-px 1500 --max-depth-m 1.5``.
+     ``evaluate --min-confidence 0.4 --min-area-px 1500 --max-depth-m 1.5 --method
+     median,sphere --truth own``: the paper's estimator first (the median depth of the
+     box, a box with less than 30 % valid depth rejected: the visible surface), then
+     calibkit's sphere fit (the apple's centre), each against the point it estimates.
+     The paper's localisation table is not transcribed here.
 
 Printed: per method the error of T_base_cam against the truth and the verification
 errors (mean, RMS, max; mm and degrees); the apple localisation per axis as the paper
@@ -91,20 +95,24 @@ def main() -> None:
     calibkit("synth", "scene", "--eye-to-hand", "--mount", he / "truth.yaml", "--camera", cam, "--object-size-mm", 80,
              "--frames", frames, "--depth-holes", "realistic", "--seed", a.seed, "--out", scene, "--force")  # fmt: skip
     rep = out / "apple_report"
-    calibkit("evaluate", scene, "--handeye", out / "handeye_lsq.yaml", "--method", "sphere", "--radius-mm", 40,
-             "--min-confidence", 0.4, "--min-area-px", 1500, "--max-depth-m", 1.5, "--object-size-mm", 80,
-             "-o", rep, "--force")  # fmt: skip
-    m = {
-        r["axis"]: r
-        for r in rows(rep / "metrics.csv")
-        if r["occlusion"] == "all" and r["method"] == "sphere"
-    }
-    table(
-        "Apple localisation in the robot base frame (sphere fit; boxes: conf > 0.4, area > 1500 px, depth < 1.5 m)",
-        ["axis", "n", "mean |e| mm", "std |e| mm", "max |e| mm", "RMSE mm"],
-        [[ax, m[ax]["n"], float(m[ax]["mae_mm"]), float(m[ax]["std_abs_mm"]), float(m[ax]["max_abs_mm"]),
-          float(m[ax]["rmse_mm"])] for ax in ("x", "y", "z", "3d")],
-    )  # fmt: skip
+    calibkit("evaluate", scene, "--handeye", out / "handeye_lsq.yaml", "--method", "median,sphere", "--truth", "own",
+             "--radius-mm", 40, "--min-confidence", 0.4, "--min-area-px", 1500, "--max-depth-m", 1.5,
+             "--object-size-mm", 80, "-o", rep, "--force")  # fmt: skip
+    metrics = rows(rep / "metrics.csv")
+    for method, label in (("median", "paper's pipeline: median depth of the box, < 30 % valid rejected; visible surface"),
+                          ("sphere", "calibkit: sphere fit, the apple's centre")):  # fmt: skip
+        m = {r["axis"]: r for r in metrics if r["occlusion"] == "all" and r["method"] == method}
+        table(
+            f"Apple localisation in the robot base frame ({label}; boxes: conf > 0.4, area > 1500 px, "
+            "depth < 1.5 m)",
+            ["axis", "n", "mean |e| mm", "std |e| mm", "max |e| mm", "RMSE mm"],
+            [[ax, m[ax]["n"], float(m[ax]["mae_mm"]), float(m[ax]["std_abs_mm"]), float(m[ax]["max_abs_mm"]),
+              float(m[ax]["rmse_mm"])] for ax in ("x", "y", "z", "3d")],
+        )  # fmt: skip
+    rejected = [r for r in rows(rep / "errors.csv") if r["method"] == "median"]
+    print(
+        f"(median: {len(rejected)} boxes located; the report lists the rejected ones with the reason)"
+    )
     print(f"\nreport: {rep / 'report.html'}")
 
 

@@ -84,8 +84,14 @@ def test_apple_aubo_c5(tmp_path: Path) -> None:
     for m in ("tsai", "lsq"):
         v = _rows(tmp_path / f"verify_{m}.csv")
         assert len(v) == 5 and np.mean([float(r["position_mm"]) for r in v]) < 6.0
-    r = _metric(tmp_path / "apple_report" / "metrics.csv", "3d", occlusion="all")
+    assert out.index("paper's pipeline: median depth") < out.index("calibkit: sphere fit")
+    metrics = tmp_path / "apple_report" / "metrics.csv"
+    r = _metric(metrics, "3d", occlusion="all", method="sphere")
     assert float(r["rmse_mm"]) < 15 and float(r["std_abs_mm"]) > 0
+    # the box median sits behind the front point by R(1 - √½) = 11.7 mm on an 80 mm apple
+    # (the median of a sphere's depths over its disc is at r² = ½); unoccluded, ± noise
+    r = _metric(metrics, "3d", occlusion="none", method="median")
+    assert 8 < float(r["rmse_mm"]) < 16, r["rmse_mm"]
 
 
 def test_jujube_aubo_c5(tmp_path: Path) -> None:

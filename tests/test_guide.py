@@ -149,10 +149,12 @@ def test_the_guide_runs_top_to_bottom_on_its_rehearsal(tmp_path: Path) -> None:
             exec(compile(code_text, "README.md", "exec"), {})
     finally:
         os.chdir(here)
-    # a clean rehearsal: the guide calls a good result one without warnings
+    # a clean rehearsal: the guide calls a good result one without warnings; the one it
+    # announces is the tracker's (one point per station measures no orientation)
+    announced = "the flange's orientation is not calibrated"
     noisy = {
         c: r[1] + r[2]
         for c, r in results.items()
-        if "warning" in (r[1] + r[2]).lower() and "synth" not in c
+        if "warning" in (r[1] + r[2]).lower() and "synth" not in c and announced not in r[1]
     }
     assert not noisy, noisy
