@@ -109,9 +109,11 @@ def main() -> None:
             [[ax, m[ax]["n"], float(m[ax]["mae_mm"]), float(m[ax]["std_abs_mm"]), float(m[ax]["max_abs_mm"]),
               float(m[ax]["rmse_mm"])] for ax in ("x", "y", "z", "3d")],
         )  # fmt: skip
-    rejected = [r for r in rows(rep / "errors.csv") if r["method"] == "median"]
+    located = [r for r in rows(rep / "errors.csv") if r["method"] == "median"]
     print(
-        f"(median: {len(rejected)} boxes located; the report lists the rejected ones with the reason)"
+        f"(median: {len(located)} boxes located, the rejected ones in the report with the reason. "
+        "Unoccluded, the box median sits R(1 - √½) ≈ 12 mm behind the apple's front point; under "
+        "occlusion it jumps to the leaf in front. The sphere fit estimates the centre.)"
     )
     print(f"\nreport: {rep / 'report.html'}")
 
