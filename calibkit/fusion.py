@@ -563,9 +563,13 @@ class FusionOptions:
     motion intensity δ = max(‖a‖/θ_a, ‖ω‖/θ_ω); ``adaptive`` is its calibkit 0.1 name) or
     ``uniform``; ``compensation``: ``imu`` or ``none``; ``lever_arm``: also estimate and
     remove the camera's translation about its vibration pivot; ``filter``: ``cv-kalman`` or
-    ``none``, over the per-frame compensated points with the estimated noise (or ``r_m``)
-    and a white-acceleration spectral density ``q_m2_s3`` (None: tuned from the
-    innovations); ``smooth``: add the offline RTS smoother. ``gate`` is the χ²₃ bound on
+    ``none``, over the per-frame compensated points (``filter_input="frames"``) with the
+    estimated noise (or ``r_m``), or over the window's output (``"window"``: the cascade
+    vision–IMU papers run; the window mean's σ taken as σ/√length, as if its frames were
+    independent, which overlapping windows are not), with a white-acceleration spectral
+    density ``q_m2_s3`` (None: tuned from the innovations); ``smooth``: add the offline RTS
+    smoother. ``published`` weights run the literature's plain window: the last ``window``
+    rows, α-weighted, no robust re-weighting and no lengthening. ``gate`` is the χ²₃ bound on
     the normalised innovation; ``track_gate_m`` seeds tracks, ``min_track`` points confirm
     one.
     """
@@ -575,6 +579,7 @@ class FusionOptions:
     weights: str = "estimated"  # "estimated" | "published" | "adaptive" | "uniform"
     compensation: str = "imu"  # "imu" | "none"
     filter: str = "cv-kalman"  # "cv-kalman" | "none"
+    filter_input: str = "frames"  # "frames" | "window"
     theta_a_m_s2: float = 1.0
     theta_w_rad_s: float = 5.0
     lambda_: float = 1.0
@@ -620,7 +625,8 @@ class FusionOptions:
                 f"FusionOptions.max_window {self.max_window} is shorter than window {self.window}"
             )
         choices = {"weights": ("estimated", "published", "adaptive", "uniform"),
-                   "compensation": ("imu", "none"), "filter": ("cv-kalman", "none")}  # fmt: skip
+                   "compensation": ("imu", "none"), "filter": ("cv-kalman", "none"),
+                   "filter_input": ("frames", "window")}  # fmt: skip
         for name, ok in choices.items():
             if getattr(self, name) not in ok:
                 raise InputError(
@@ -798,16 +804,22 @@ def fuse_points(
         w = None
     zin = np.where(use[:, None], comp, np.nan)
     r_meas = np.full(n, P.r_m) if P.r_m is not None else model.sigma_m
+    plain = P.weights in ("published", "adaptive")  # the literature's window, as printed
     for tr in np.unique(ids[ids >= 0]):
         rows = np.flatnonzero(ids == tr)
         rows = rows[np.argsort(t[rows], kind="stable")]
         win[rows], win_len[rows] = sliding_window(
-            zin[rows], w[rows] if w is not None else None, P.window, max_k=P.max_window,
-            robust=P.robust,
+            zin[rows], w[rows] if w is not None else None, P.window,
+            max_k=P.window if plain else P.max_window, robust=P.robust and not plain,
         )  # fmt: skip
         if P.filter == "cv-kalman":
+            z_kf, r_kf = zin[rows], r_meas[rows]
+            if P.filter_input == "window":
+                z_kf = win[rows]
+                if P.r_m is None:
+                    r_kf = r_kf / np.sqrt(np.maximum(win_len[rows], 1))
             out, q_used[int(tr)] = tuned_kalman(
-                t[rows], zin[rows], r_meas[rows], q=P.q_m2_s3, gate=P.gate,
+                t[rows], z_kf, r_kf, q=P.q_m2_s3, gate=P.gate,
                 reset_after=P.reset_after, max_coast_s=P.max_coast_s,
             )  # fmt: skip
             kf[rows], kf_sig[rows], kf_status[rows] = out.state, out.sigma_pos, out.status

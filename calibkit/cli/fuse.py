@@ -116,7 +116,8 @@ Examples:
     show_default=True,
     help="Window weights: 1/σ² from the noise model fitted to the stream's own residuals "
     "(σ = c0 + c_z·z² + c_ω·‖ω‖ + c_a·‖a‖), the published α = exp(−λ δ) of the IMU motion "
-    "intensity (adaptive: its old name), or equal weights.",
+    "intensity in the published plain window (the last --window frames, no robust "
+    "re-weighting, no lengthening; adaptive: its old name), or equal weights.",
 )
 @click.option(
     "--lever-arm/--no-lever-arm",
@@ -143,6 +144,15 @@ Examples:
     type=click.Choice(["cv-kalman", "none"]),
     default="cv-kalman",
     show_default=True,
+)
+@click.option(
+    "--filter-input",
+    type=click.Choice(["frames", "window"]),
+    default="frames",
+    show_default=True,
+    help="What the Kalman filter takes: the per-frame compensated points, or the sliding "
+    "window's output (the cascade vision-IMU papers run; overlapping windows are not "
+    "independent measurements, so its σ is optimistic).",
 )
 @click.option(
     "--theta-a-m-s2",
@@ -246,6 +256,7 @@ def fuse(
     smooth,
     compensation,
     filter_,
+    filter_input,
     theta_a,
     theta_w,
     lam,
@@ -280,7 +291,7 @@ def fuse(
         raise InputError(f"--max-window {max_window} is shorter than --window {window}")
     opts = FusionOptions(
         window=window, max_window=max_window or max(40, window), weights=weights, compensation=compensation,
-        filter=filter_, theta_a_m_s2=theta_a, theta_w_rad_s=theta_w, lambda_=lam,
+        filter=filter_, filter_input=filter_input, theta_a_m_s2=theta_a, theta_w_rad_s=theta_w, lambda_=lam,
         max_gap_s=max_imu_gap_ms / 1000, q_m2_s3=q, r_m=r_mm / 1000 if r_mm is not None else None,
         reset_after=reset_after, lever_arm=lever_arm, smooth=smooth,
     )  # fmt: skip
