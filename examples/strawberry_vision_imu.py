@@ -14,7 +14,10 @@ What runs (calibkit CLI only, synthetic data configured like the paper's setup):
   2. ``evaluate --method weighted_centroid --sweep sigma_frac=…,kappa_mm=…``: the 3D
      RMSE over the σ × κ grid and its optimum (the paper tunes the two this way);
   3. for each vibration level: ``synth scene --vibration LEVEL --points-only`` (a
-     stream with camera 30 fps, IMU 200 Hz) and ``fuse --truth --object-size-mm 45``.
+     stream with camera 30 fps, IMU 200 Hz); the paper's cascade first, ``fuse --weights
+     published --filter-input window`` (the α-weighted plain window, its output into the
+     Kalman filter), then calibkit's ``fuse`` (noise-model weights, robust window, the
+     filter on the frames), both ``--truth --object-size-mm 45``.
 
 Printed: the σ × κ optimum; per vibration level the 3D MAE of every stage with the
 relative error (% of 45 mm); per motion-intensity bin the rows and the final stage's
@@ -44,15 +47,23 @@ def main() -> None:
     said = calibkit("evaluate", scene, "--method", "weighted_centroid", "--truth", "own", "--sweep", sweep,
                     "--object-size-mm", 45, "-o", rep, "--force")  # fmt: skip
     print(next((ln for ln in said.splitlines() if ln.startswith("sweep of")), said.strip()))
-    stage_rows, bin_rows = [], []
+    stage_rows, bin_rows, paper_rows = [], [], []
     for level in ("slight", "moderate", "severe"):
         s = out / f"stream_{level}"
         calibkit("synth", "scene", "--vibration", level, "--points-only", "--duration-s", duration,
                  "--seed", a.seed, "--out", s, "--force")  # fmt: skip
+        common = ["--points", s / "points.csv", "--imu", s / "imu.csv", "--T-imu-cam", s / "T_imu_cam.yaml",
+                  "--handeye", s / "handeye_truth.yaml", "--robot-poses", s / "robot_poses.csv", "--truth",
+                  s / "truth.csv", "--object-size-mm", 45, "--force"]  # fmt: skip
+        # the paper's cascade: α-weighted plain window, its output into the Kalman filter
+        rp = out / f"fuse_{level}_paper"
+        calibkit("fuse", *common, "--weights", "published", "--filter-input", "window",
+                 "-o", out / f"fused_{level}_paper.csv", "--report", rp)  # fmt: skip
+        sp = {x["stage_id"]: x for x in rows(rp / "stages.csv")}
+        paper_rows.append([level, *(float(sp[k]["mae_mm"]) for k in ("raw", "imu", "imu-window", "kalman")),
+                           float(sp["kalman"]["rmse_mm"]), f"{float(sp['kalman']['rel_mae_pct']):.2f} %"])  # fmt: skip
         r = out / f"fuse_{level}"
-        calibkit("fuse", "--points", s / "points.csv", "--imu", s / "imu.csv", "--T-imu-cam", s / "T_imu_cam.yaml",
-                 "--handeye", s / "handeye_truth.yaml", "--robot-poses", s / "robot_poses.csv", "--truth",
-                 s / "truth.csv", "--object-size-mm", 45, "-o", out / f"fused_{level}.csv", "--report", r, "--force")  # fmt: skip
+        calibkit("fuse", *common, "-o", out / f"fused_{level}.csv", "--report", r)
         st = {x["stage_id"]: x for x in rows(r / "stages.csv")}
         stage_rows.append([level, *(float(st[k]["mae_mm"]) for k in ("raw", "window", "imu", "imu-window", "kalman")),
                            float(st["kalman"]["rmse_mm"]), f"{float(st['kalman']['rel_mae_pct']):.2f} %"])  # fmt: skip
@@ -61,7 +72,13 @@ def main() -> None:
                 bin_rows.append([level, b["motion"], int(b["n"]), float(b["mae_mm"]), float(b["rmse_mm"]),
                                  f"{float(b['rel_mae_pct']):.2f} %"])  # fmt: skip
     table(
-        "3D MAE (mm) per fusion stage and vibration level (strawberry 45 mm)",
+        "Paper's cascade: 3D MAE (mm) per stage (α = exp(-λδ) plain window, its output into the Kalman filter)",
+        ["vibration", "raw", "IMU per-frame", "IMU window", "window → Kalman", "Kalman RMSE", "Kalman rel. MAE"],
+        paper_rows,
+    )  # fmt: skip
+    table(
+        "calibkit: 3D MAE (mm) per fusion stage and vibration level (strawberry 45 mm; noise-model "
+        "weights, robust window, Kalman filter on the frames)",
         [
             "vibration",
             "raw",

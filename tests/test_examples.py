@@ -116,6 +116,10 @@ def test_jujube_aubo_c5(tmp_path: Path) -> None:
 def test_strawberry_vision_imu(tmp_path: Path) -> None:
     out = _run("strawberry_vision_imu.py", tmp_path)
     assert "sweep of weighted_centroid" in out and "by motion intensity" in out
+    assert out.index("Paper's cascade") < out.index("calibkit: 3D MAE")
+    for level in ("slight", "moderate", "severe"):  # the paper's cascade improves on raw too
+        sp = {r["stage_id"]: r for r in _rows(tmp_path / f"fuse_{level}_paper" / "stages.csv")}
+        assert float(sp["kalman"]["mae_mm"]) < float(sp["raw"]["mae_mm"])
     for level in ("slight", "moderate", "severe"):
         st = {r["stage_id"]: r for r in _rows(tmp_path / f"fuse_{level}" / "stages.csv")}
         assert float(st["kalman"]["mae_mm"]) < float(st["raw"]["mae_mm"])
