@@ -158,3 +158,11 @@ def test_the_guide_runs_top_to_bottom_on_its_rehearsal(tmp_path: Path) -> None:
         if "warning" in (r[1] + r[2]).lower() and "synth" not in c and announced not in r[1]
     }
     assert not noisy, noisy
+
+
+def test_rehearsal_boards_are_the_repository_s() -> None:
+    from calibkit.synthetic.guide import GUIDE_TARGETS
+    from calibkit.targets import load_target
+
+    for name, spec in GUIDE_TARGETS.items():
+        assert load_target(REPO / "targets" / f"{name}.yaml").to_dict() == spec.to_dict(), name
