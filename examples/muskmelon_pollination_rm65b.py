@@ -35,8 +35,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-from _cli import bias, calibkit, parse_args, rows, table, transform_error, write_camera, yaml_matrix
+# numpy through _cli, which first checks this Python has calibkit (one line, not a traceback)
+from _cli import (
+    bias,
+    calibkit,
+    np,
+    parse_args,
+    rows,
+    table,
+    transform_error,
+    write_camera,
+    yaml_matrix,
+)
 
 #: Table 7's RMSE row (mm): the paper's measured flowers, camera frame
 PAPER_RMSE_MM = {"x": 0.36, "y": 1.26, "z": 3.87}
