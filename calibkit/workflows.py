@@ -946,15 +946,21 @@ def synth_scene_dataset(
         raise InputError("--eye-in-hand and --eye-to-hand: a scene has one camera setup")
     cam = load_camera(camera) if camera is not None else SCENE_CAMERA
     if vibration is not None:
-        scene_only = [n for n, v in (("--eye-to-hand", setup == "eye-to-hand"), ("--shape", shape != "sphere"), ("--object-size-mm", object_size_mm), ("--depth-holes", depth_holes != "light"), ("--trials", trials != 1), ("--mount", mount is not None), ("--distance-m", distance_m), ("--leaves", leaves != "disc")) if v]  # fmt: skip
+        scene_only = [n for n, v in (("--eye-to-hand", setup == "eye-to-hand"), ("--shape", shape != "sphere"), ("--depth-holes", depth_holes != "light"), ("--trials", trials != 1), ("--mount", mount is not None), ("--distance-m", distance_m), ("--leaves", leaves != "disc")) if v]  # fmt: skip
         if scene_only:
             raise InputError(f"{', '.join(scene_only)} apply to scenes, not --vibration streams")
+        if object_size_mm is not None and points_only:
+            raise InputError(
+                "--object-size-mm sizes rendered fruit; a --points-only stream has none "
+                "(give the size to fuse --object-size-mm)"
+            )
         with atomic_dir(out_dir, force=force, inputs=[camera]) as tmp:
             return make_vibration_dataset(
                 tmp, vibration, rng, duration_s=duration_s, fps=fps, imu_hz=imu_hz, n_targets=objects,
                 occlusion="slight" if occlusion == "mixed" else occlusion, render=not points_only,
                 camera=cam if camera is not None else None, attitude=not no_attitude,
                 imu_clock_offset_s=imu_clock_offset_s, provenance=provenance,
+                object_size_m=None if object_size_mm is None else object_size_mm / 1000,
             )  # fmt: skip
     if points_only or no_attitude:
         raise InputError("--points-only and --no-attitude apply to --vibration streams")

@@ -103,6 +103,24 @@ def test_scene_options_are_checked(tmp_path: Path) -> None:
     assert code == 2 and "apply to scenes" in err
 
 
+def test_vibration_stream_fruit_take_the_given_size(tmp_path: Path) -> None:
+    """A rendered stream of 45 mm strawberries (the strawberry paper's): each fruit 45 mm
+    ± 5 % (the radii the renderer used, in vibration.yaml); a points-only stream, which
+    renders nothing, refuses the size and says where it goes."""
+    import yaml
+
+    d = tmp_path / "vib"
+    code, _, err = run_cli("synth", "scene", "--out", str(d), "--vibration", "slight", "--duration-s", "0.5",
+                           "--object-size-mm", "45", "--occlusion", "none")  # fmt: skip
+    assert code == 0, err
+    meta = yaml.safe_load((d / "vibration.yaml").read_text())
+    D = 2000 * np.array(meta["radii_m"])
+    assert np.all(np.abs(D - 45) <= 45 * 0.05 + 1e-9), D
+    code, _, err = run_cli("synth", "scene", "--out", str(tmp_path / "p"), "--vibration", "slight",
+                           "--points-only", "--object-size-mm", "45")  # fmt: skip
+    assert code == 2 and "rendered fruit" in err and "fuse --object-size-mm" in err
+
+
 @pytest.mark.parametrize("setup", ["--eye-to-hand", "--eye-in-hand"])
 def test_repeated_trials_share_objects_and_camera(setup: str, tmp_path: Path) -> None:
     """--trials: the same objects (centres, sizes) and camera pose in every trial, new

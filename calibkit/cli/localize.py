@@ -223,7 +223,8 @@ Examples:
 @click.option(
     "--object-size-mm",
     type=Real(min=5, max=500),
-    help="Object diameter (a box: its longest edge), ±10 %  [default: 60-90 mm].",
+    help="Object diameter (a box: its longest edge), ±10 %; of a rendered --vibration "
+    "stream's fruit ±5 % (the radii in vibration.yaml)  [default: 60-90 mm; streams 60-84 mm].",
 )
 @click.option(
     "--depth-holes",

@@ -273,9 +273,11 @@ def make_vibration_dataset(
     camera: CameraModel | None = None,
     attitude: bool = True,
     imu_clock_offset_s: float = 0.0,
+    object_size_m: float | None = None,
     provenance: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """A vibrating eye-in-hand stream of static fruit, with IMU and ground truth.
+    """A vibrating eye-in-hand stream of static fruit (60-84 mm, or ``object_size_m``
+    ± 5 % each: the radii are in ``vibration.yaml``), with IMU and ground truth.
 
     Files: ``imu.csv`` (see :func:`calibkit.datasets.read_imu_csv`), ``frames.csv`` (``frame,
     t_s``), ``robot_poses.csv`` (nominal ``T_base_ee`` per frame — what the robot reports),
@@ -296,7 +298,9 @@ def make_vibration_dataset(
     st = vibration_stream(
         level, rng, duration_s=duration_s, fps=fps, imu_hz=imu_hz, imu_clock_offset_s=imu_clock_offset_s
     )  # fmt: skip
-    c_base, radii, occl = _static_targets(cam, st["T_base_cam_nominal"], n_targets, occlusion, rng)
+    c_base, radii, occl = _static_targets(
+        cam, st["T_base_cam_nominal"], n_targets, occlusion, rng, object_size_m
+    )
     names = [f"frame_{i:05d}" for i in range(len(st["t_frames"]))]
     if render:
         truth_rows = _render_stream(out, cam, st, names, c_base, radii, occl, rng)
@@ -313,16 +317,26 @@ def make_vibration_dataset(
 
 
 def _static_targets(
-    cam: CameraModel, Tn: np.ndarray, n: int, occlusion: str, rng: np.random.Generator
+    cam: CameraModel,
+    Tn: np.ndarray,
+    n: int,
+    occlusion: str,
+    rng: np.random.Generator,
+    object_size_m: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, list[tuple[float, float, float]]]:
     """Static fruit in front of the nominal camera, spread across the image: centres in
-    the base frame (n, 3) m, radii (n,) m and one occluder (hidden share, gap, angle) each."""
+    the base frame (n, 3) m, radii (n,) m (60-84 mm fruit, or ``object_size_m`` ± 5 %) and
+    one occluder (hidden share, gap, angle) each."""
     W, H = cam.size
     uv = np.column_stack([rng.uniform(0.25, 0.75, n) * W, rng.uniform(0.25, 0.75, n) * H])
     uv = uv[np.argsort(uv[:, 0])]
     z = rng.uniform(0.55, 0.8, n)
     c_base = cam.unproject(uv, z) @ Tn[:3, :3].T + Tn[:3, 3]
-    radii = rng.uniform(0.03, 0.042, n)
+    radii = (
+        rng.uniform(0.03, 0.042, n)
+        if object_size_m is None
+        else object_size_m / 2 * rng.uniform(0.95, 1.05, n)
+    )
     lo, hi = OCCLUSION_LEVELS[occlusion]
     occl = [
         (rng.uniform(lo, hi), rng.uniform(0.02, 0.06), rng.uniform(0, 2 * np.pi)) for _ in range(n)
