@@ -97,8 +97,11 @@ def stage_intrinsics(*, out_dir: Path, seed: int, ctx: DemoContext) -> str:
     from calibkit.intrinsics import calibrate
     from calibkit.io import atomic_dir
     from calibkit.render.intrinsics import write_intrinsics_report
-    from calibkit.synthetic import IntrinsicsPreset, make_intrinsics_dataset
-    from calibkit.targets import TargetSpec
+    from calibkit.synthetic import (
+        DEFAULT_INTRINSICS_TARGET,
+        IntrinsicsPreset,
+        make_intrinsics_dataset,
+    )
 
     truth_cam = CameraModel(
         K=np.array([[612.0, 0.0, 321.4], [0.0, 611.2, 238.9], [0.0, 0.0, 1.0]]),
@@ -108,9 +111,7 @@ def stage_intrinsics(*, out_dir: Path, seed: int, ctx: DemoContext) -> str:
         height=480,
         name="demo_rgbd",
     )
-    spec = TargetSpec(
-        type="checkerboard", name="checkerboard_9x6_25mm", inner_corners=(9, 6), square_size_m=0.025
-    )
+    spec = DEFAULT_INTRINSICS_TARGET
     data = out_dir / "intrinsics_data"
     with atomic_dir(data) as tmp:
         make_intrinsics_dataset(

@@ -9,7 +9,7 @@ A block may be preceded by one directive line for this runner:
 
 from __future__ import annotations
 
-import os
+import contextlib
 import re
 import shlex
 from pathlib import Path
@@ -94,18 +94,14 @@ def test_rehearsal_pieces_read_back() -> None:
 def _run_guide(ws: Path) -> dict[str, tuple[int, str, str]]:
     """Every command of the guide, in order, in ``ws``; returns command → result."""
     results: dict[str, tuple[int, str, str]] = {}
-    here = Path.cwd()
-    try:
-        for d, lang, body in guide_blocks():
-            if lang != "bash" or d.startswith("skip"):
-                continue
-            os.chdir(ws / d.split()[1] if d.startswith("in ") else ws)
+    for d, lang, body in guide_blocks():
+        if lang != "bash" or d.startswith("skip"):
+            continue
+        with contextlib.chdir(ws / d.split()[1] if d.startswith("in ") else ws):
             for argv in commands(body):
                 r = run_cli(*argv[1:])
                 results[" ".join(argv)] = r
                 assert r[0] == 0, (argv, r[2][-2000:])
-    finally:
-        os.chdir(here)
     return results
 
 
@@ -142,13 +138,9 @@ def test_the_guide_runs_top_to_bottom_on_its_rehearsal(tmp_path: Path) -> None:
     readme = (REPO / "README.md").read_text()
     snippets = re.findall(r"```python\n(.*?)```", readme, re.S)
     assert len(snippets) >= 2
-    here = Path.cwd()
-    try:
-        os.chdir(ws)
+    with contextlib.chdir(ws):
         for code_text in snippets:
             exec(compile(code_text, "README.md", "exec"), {})
-    finally:
-        os.chdir(here)
     # a clean rehearsal: the guide calls a good result one without warnings; the one it
     # announces is the tracker's (one point per station measures no orientation)
     announced = "the flange's orientation is not calibrated"

@@ -308,19 +308,14 @@ def synth_intrinsics(
 
     from calibkit.camera import load_camera
     from calibkit.io import atomic_dir
-    from calibkit.synthetic import INTRINSICS_PRESETS, make_intrinsics_dataset
-    from calibkit.targets import TargetSpec, load_target
-
-    spec = (
-        load_target(target_path)
-        if target_path
-        else TargetSpec(
-            type="checkerboard",
-            name="checkerboard_9x6_25mm",
-            inner_corners=(9, 6),
-            square_size_m=0.025,
-        )
+    from calibkit.synthetic import (
+        DEFAULT_INTRINSICS_TARGET,
+        INTRINSICS_PRESETS,
+        make_intrinsics_dataset,
     )
+    from calibkit.targets import load_target
+
+    spec = load_target(target_path) if target_path else DEFAULT_INTRINSICS_TARGET
     p = INTRINSICS_PRESETS[preset]
     if camera_path is not None:
         p = dataclasses.replace(p, camera=load_camera(camera_path))

@@ -27,6 +27,7 @@ from calibkit.synthetic.handeye import (
     synth_image_stations,
 )
 from calibkit.synthetic.intrinsics import (
+    DEFAULT_INTRINSICS_TARGET,
     INTRINSICS_PRESETS,
     BoardRenderer,
     IntrinsicsPreset,
@@ -55,6 +56,7 @@ from calibkit.synthetic.vibration import (
 
 __all__ = [
     "DEFAULT_HANDEYE_TARGET",
+    "DEFAULT_INTRINSICS_TARGET",
     "HANDEYE_REGIMES",
     "INTRINSICS_PRESETS",
     "OCCLUSION_LEVELS",

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from calibkit.synthetic.intrinsics import DEFAULT_INTRINSICS_TARGET
 from calibkit.targets import TargetSpec
 
 #: the guide's boards, as in the repository's targets/ folder
@@ -44,12 +45,7 @@ GUIDE_TARGETS = {
         marker_size_m=0.022,
         dictionary="DICT_5X5_100",
     ),
-    "checkerboard_9x6_25mm": TargetSpec(
-        type="checkerboard",
-        name="checkerboard_9x6_25mm",
-        inner_corners=(9, 6),
-        square_size_m=0.025,
-    ),
+    "checkerboard_9x6_25mm": DEFAULT_INTRINSICS_TARGET,
 }
 
 GUIDE_ROBOT = "ur5e"
@@ -208,8 +204,9 @@ def make_guide_rehearsal(
     shutil.move(str(work / "he" / "joints.csv"), str(out / "joints.csv"))
     shutil.move(str(work / "he" / "truth.yaml"), str(truth / "handeye.yaml"))
     (out / "my_arm.urdf").write_text(vendor_urdf(robot.table))
-    stations = [st for st in he["stations"] if not str(st["id"]).startswith("v")]
-    (out / "samples.yaml").write_text(moveit_samples(stations, rng, rot_deg=0.05, trans_mm=0.2))
+    (out / "samples.yaml").write_text(
+        moveit_samples(he["stations"], rng, rot_deg=0.05, trans_mm=0.2)
+    )
 
     for sub, setup in (("kin", "eye-in-hand"), ("lt", "tracker")):
         (out / sub).mkdir()
@@ -217,7 +214,7 @@ def make_guide_rehearsal(
         shutil.move(str(out / sub / "truth.yaml"), str(truth / f"{sub}.yaml"))
         (out / sub / "robot_poses.csv").unlink()  # the nominal FK: the guide computes it
         if setup == "tracker":
-            shutil.move(str(out / "lt" / "positions.csv"), str(out / "lt" / "tracker.csv"))
+            shutil.move(str(out / sub / "positions.csv"), str(out / sub / "tracker.csv"))
 
     X = np.asarray(he["T_ee_cam"], float)
     (out / "frames").mkdir()

@@ -22,6 +22,12 @@ from calibkit.errors import InputError
 from calibkit.geometry import make_transform, matrix_from_rotvec, transform_points
 from calibkit.targets import TargetSpec
 
+#: The default board of ``synth intrinsics`` and the demo: the 9x6 inner-corner
+#: checkerboard of 25 mm squares (targets/checkerboard_9x6_25mm.yaml).
+DEFAULT_INTRINSICS_TARGET = TargetSpec(
+    type="checkerboard", name="checkerboard_9x6_25mm", inner_corners=(9, 6), square_size_m=0.025
+)
+
 # --------------------------------------------------------------------------- poses
 
 
